@@ -1,0 +1,152 @@
+"""Command line: ``sumo-hov run``, ``sumo-hov keys`` and ``sumo-hov networks``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from sumo_hov.config import ConfigError, Scenario, key_docs, load_scenario, parse_assignment
+
+EXIT_USAGE = 2
+EXIT_FAILURE = 1
+
+TABLE = (
+    ("t_ave_s", "t_ave, mean delay of mainline vehicles", "s", ".4f"),
+    ("a_tot", "a_tot (Eq. 6)", "m/s^2", ".4f"),
+    ("d_tot", "d_tot (Eq. 7)", "m/s^2", ".4f"),
+    ("t_max_s", "T_max", "s", ".0f"),
+    ("merges", "merges M", "", "d"),
+    ("merge_rate_per_s", "merge rate M / T_max", "1/s", ".4f"),
+    ("failed_merges", "failed merges", "", "d"),
+    ("mean_wait_s", "mean head-of-queue wait at x_g", "s", ".2f"),
+    ("entry_speed_mps", "mean entry speed v_m at x = 0", "m/s", ".2f"),
+    ("inflow_veh_per_s", "measured mainline inflow", "veh/s", ".4f"),
+    ("expected_inflow_veh_per_s", "Eq. (19) inflow", "veh/s", ".4f"),
+    ("collisions", "collisions (SUMO)", "", "d"),
+    ("min_gap_m", "smallest AV-lane gap", "m", ".2f"),
+    ("max_decel_mps2", "largest AV-lane deceleration", "m/s^2", ".2f"),
+    ("appendix_a_brakings", "Appendix A brakings", "", "d"),
+    ("wall_time_s", "wall time", "s", ".1f"),
+)
+
+
+def format_table(result: dict) -> str:
+    """A readable two-column table of a run's main metrics."""
+    lines = []
+    for key, label, unit, fmt in TABLE:
+        value = result.get(key)
+        text = "n/a" if value is None else format(value, fmt)
+        lines.append(f"  {label:<40} {text:>12} {unit}")
+    return "\n".join(lines)
+
+
+def _scenario_from_args(args: argparse.Namespace) -> Scenario:
+    scenario = load_scenario(args.scenario) if args.scenario else Scenario()
+    values = dict(parse_assignment(item) for item in args.set)
+    for key, value in (("run.seed", args.seed), ("run.duration", args.duration), ("run.backend", args.backend)):
+        if value is not None:
+            values[key] = value
+    if args.gui:
+        values["run.backend"] = "traci"
+    return scenario.with_values(values)
+
+
+def _check_out(path: Path) -> None:
+    """Fail early (and write nothing) if ``path`` cannot become an output folder."""
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(f"--out {path}: {probe} is not a directory")
+    import os
+
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ConfigError(f"--out {path}: {probe} is not writable")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from sumo_hov.runner import run_scenario
+
+    scenario = _scenario_from_args(args)
+    out = Path(args.out) if args.out else Path("runs") / time.strftime(f"run-%Y%m%d-%H%M%S-seed{scenario.run.seed}")
+    _check_out(out)
+    bar = None
+    if not args.json and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=scenario.run.duration, unit="sim s", desc="simulating", leave=False)
+    try:
+        result = run_scenario(scenario, out, gui=args.gui, on_step=(bar.update if bar else None))
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        run = scenario.run
+        print(f"sumo-hov run: T_v = {scenario.model.t_v} s, v_max = {scenario.model.v_max} m/s, "
+              f"L_plat = {scenario.demand.l_plat}, N_plat = {scenario.demand.n_plat}, "
+              f"T_max = {run.duration:g} s, seed {run.seed}, {result['backend']}")
+        print(format_table(result))
+        print(f"output: {out}")
+    return 0
+
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    print(key_docs(), end="")
+    return 0
+
+
+def cmd_networks(args: argparse.Namespace) -> int:
+    from sumo_hov.network import regenerate
+
+    for path in regenerate(Path(args.folder)):
+        print(path)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="sumo-hov", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run one scenario")
+    run.add_argument("scenario", nargs="?", help="scenario TOML (default: the embedded Fig. 3 setting)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key")
+    run.add_argument("--seed", type=int, help="run seed (run.seed)")
+    run.add_argument("--duration", type=float, help="simulated time T_max [s] (run.duration)")
+    run.add_argument("--backend", choices=("libsumo", "traci"), help="SUMO interface (run.backend)")
+    run.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (uses TraCI)")
+    run.add_argument("--out", help="output folder (default: runs/run-<time>-seed<N>)")
+    run.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    run.set_defaults(func=cmd_run)
+    keys = sub.add_parser("keys", help="list every scenario key with unit, range and meaning")
+    keys.set_defaults(func=cmd_keys)
+    nets = sub.add_parser("networks", help="regenerate the shipped networks")
+    nets.add_argument("folder", nargs="?", default="networks")
+    nets.set_defaults(func=cmd_networks)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from sumo_hov.network import NetconvertError
+    from sumo_hov.sim import SumoError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as err:
+        print(f"sumo-hov: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except (SumoError, NetconvertError) as err:
+        print(f"sumo-hov: SUMO failed: {err}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print("sumo-hov: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

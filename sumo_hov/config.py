@@ -1,0 +1,306 @@
+"""Scenario parameters as validated frozen dataclasses, loaded from TOML.
+
+A scenario has four tables: ``[model]`` (Table 1 of the paper plus ``t_v`` and
+``v_max``), ``[geometry]`` (the generated network), ``[demand]`` (Eqs. 17-18 and the
+ramp queue) and ``[run]`` (duration, seed, step length, backend). Every field carries
+its unit, its allowed range and a one-line description in its metadata; validation,
+the key documentation and ``--set key=value`` are all driven from that metadata.
+Keys may be written in their table or bare at the top level (``t_v = 2.5``) wherever
+the bare name is unambiguous.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """A scenario value is unknown, of the wrong type or out of range."""
+
+
+def _param(default, doc: str, unit: str = "", lo=None, hi=None, lo_open=False, choices=None):
+    """A dataclass field with the metadata used for validation and documentation."""
+    meta = {"doc": doc, "unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices}
+    return field(default=default, metadata=meta)
+
+
+def _describe_range(meta: dict) -> str:
+    if meta["choices"]:
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    lo, hi = meta["lo"], meta["hi"]
+    left = "" if lo is None else (f"> {lo}" if meta["lo_open"] else f">= {lo}")
+    right = "" if hi is None else f"<= {hi}"
+    return " and ".join(part for part in (left, right) if part) or "any value"
+
+
+def _check_field(section: str, f: dataclasses.Field, value: Any) -> None:
+    """Raise ConfigError unless ``value`` has the field's type and lies in its range."""
+    name, meta = f"{section}.{f.name}", f.metadata
+    kind = type(f.default)
+    if kind is bool:
+        ok = isinstance(value, bool)
+    elif kind is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif kind is float:
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        ok = ok and math.isfinite(value)
+    else:
+        ok = isinstance(value, kind)
+    if not ok:
+        raise ConfigError(f"{name}: expected {kind.__name__}, got {value!r}")
+    if meta["choices"] and value not in meta["choices"]:
+        raise ConfigError(f"{name}: {value!r} is not {_describe_range(meta)}")
+    lo, hi = meta["lo"], meta["hi"]
+    too_low = lo is not None and (value <= lo if meta["lo_open"] else value < lo)
+    if too_low or (hi is not None and value > hi):
+        unit = f" {meta['unit']}" if meta["unit"] else ""
+        raise ConfigError(f"{name}: {value!r}{unit} is out of range (must be {_describe_range(meta)})")
+
+
+class _Validated:
+    """Mixin: type- and range-check every field after construction."""
+
+    SECTION = ""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if type(f.default) is float and isinstance(value, int) and not isinstance(value, bool):
+                object.__setattr__(self, f.name, float(value))
+            _check_field(self.SECTION, f, getattr(self, f.name))
+
+
+@dataclass(frozen=True)
+class ModelParams(_Validated):
+    """Parameters of the ACC law and the merging rules (Table 1, Eqs. 1-16, App. A)."""
+
+    SECTION = "model"
+    t_v: float = _param(2.5, "T_v, velocity-difference coefficient of the merge gate (Eq. 4)", "s", lo=0.0, hi=20.0)
+    v_max: float = _param(38.0, "v_max, maximum (and free) speed on the AV lane (Eq. 3b)", "m/s", lo=1.0, hi=70.0)
+    alpha: float = _param(2.0, "alpha, ACC sensitivity to the headway error (Eq. 1)", "1/s", lo=0.0, lo_open=True, hi=20.0)
+    h: float = _param(1.0, "h, ACC headway time (Eq. 1)", "s", lo=0.0, lo_open=True, hi=10.0)
+    k: float = _param(1.0, "k, ACC relative-velocity gain (Eq. 1)", "1/s", lo=0.0, hi=20.0)
+    tau: float = _param(0.5, "tau, first-order response time of the actual acceleration (Eq. 2)", "s", lo=0.0, hi=10.0)
+    xi: float = _param(0.6, "xi, ACC acceleration-feedback gain (Eq. 1)", "", lo=0.0, hi=10.0)
+    d_max: float = _param(2.0, "d_max, largest desired deceleration (Eq. 3a)", "m/s^2", lo=0.0, lo_open=True, hi=15.0)
+    a_max: float = _param(3.0, "a_max, largest desired acceleration (Eq. 3a, Eq. 10c)", "m/s^2", lo=0.0, lo_open=True, hi=15.0)
+    vehicle_length: float = _param(5.0, "physical vehicle length (SUMO length)", "m", lo=0.0, lo_open=True, hi=30.0)
+    min_gap: float = _param(2.5, "safety margin; D = vehicle_length + min_gap (SUMO minGap)", "m", lo=0.0, hi=30.0)
+    merge_min_gap: float = _param(10.0, "minimum gap x_a - x_m - D required to merge (Sec. 2)", "m", lo=0.0, hi=200.0)
+    brake_factor: float = _param(1.5, "d'_max / d_max for the Appendix A braking of b", "", lo=1.0, hi=5.0)
+    eq14_with_d: bool = _param(True, "include D in Eqs. 14b/14c (docs/MODEL.md, decision 3)")
+
+    @property
+    def D(self) -> float:  # noqa: N802 - the paper's symbol
+        """D, vehicle length plus safety margin [m]."""
+        return self.vehicle_length + self.min_gap
+
+
+@dataclass(frozen=True)
+class Geometry(_Validated):
+    """Geometry of the generated network; x = 0 is the start of the merge region."""
+
+    SECTION = "geometry"
+    merge_length: float = _param(500.0, "L, length of the merge region beside the AV lane", "m", lo=10.0, hi=5000.0)
+    hold_x: float = _param(-150.0, "x_g, hold point on the ramp (negative: upstream of x = 0)", "m", lo=-2000.0, hi=-1.0)
+    ramp_extra: float = _param(50.0, "ramp length upstream of the hold point", "m", lo=10.0, hi=2000.0)
+    upstream_length: float = _param(1000.0, "mainline length upstream of the merge region", "m", lo=100.0, hi=20000.0)
+    downstream_length: float = _param(2000.0, "mainline length downstream of the merge region", "m", lo=100.0, hi=50000.0)
+    general_lanes: int = _param(2, "general-purpose lanes beside the AV lane", "", lo=0, hi=8)
+    general_speed: float = _param(33.33, "speed limit of the general lanes", "m/s", lo=1.0, hi=70.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if -self.hold_x >= self.upstream_length:
+            raise ConfigError(
+                f"geometry.hold_x: {self.hold_x} m lies further upstream than the mainline "
+                f"(upstream_length {self.upstream_length} m); must be > -{self.upstream_length}"
+            )
+
+
+@dataclass(frozen=True)
+class Demand(_Validated):
+    """Mainline platoon demand (Eqs. 17-18) and the ramp queue."""
+
+    SECTION = "demand"
+    l_plat: float = _param(5.0, "L_plat, platoon-separation factor (Eq. 18)", "", lo=1.0, hi=100.0)
+    n_plat: int = _param(6, "N_plat, largest number of gaps in a platoon (Eq. 17)", "", lo=2, hi=100)
+    ramp_veh_per_h: float = _param(0.0, "ramp demand; 0 = unlimited queue at x_g", "veh/h", lo=0.0, hi=10000.0)
+    background_veh_per_h: float = _param(0.0, "background traffic on the general lanes (all lanes together)", "veh/h", lo=0.0, hi=20000.0)
+
+
+@dataclass(frozen=True)
+class RunSettings(_Validated):
+    """How one simulation is run."""
+
+    SECTION = "run"
+    duration: float = _param(1500.0, "T_max, simulated time", "s", lo=0.0, lo_open=True, hi=1e7)
+    seed: int = _param(1, "seed for the demand generator and SUMO's --seed", "", lo=0, hi=2**31 - 1)
+    step_length: float = _param(0.1, "SUMO step length", "s", lo=0.001, hi=1.0)
+    decision_interval: float = _param(0.1, "interval of release and merge decisions (the paper: 0.1 s)", "s", lo=0.001, hi=10.0)
+    backend: str = _param("libsumo", "SUMO interface", choices=("libsumo", "traci"))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        ratio = self.decision_interval / self.step_length
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ConfigError(
+                f"run.decision_interval: {self.decision_interval} s must be a whole multiple "
+                f"of run.step_length ({self.step_length} s)"
+            )
+
+
+SECTIONS: dict[str, type[_Validated]] = {
+    "model": ModelParams,
+    "geometry": Geometry,
+    "demand": Demand,
+    "run": RunSettings,
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated scenario."""
+
+    model: ModelParams = field(default_factory=ModelParams)
+    geometry: Geometry = field(default_factory=Geometry)
+    demand: Demand = field(default_factory=Demand)
+    run: RunSettings = field(default_factory=RunSettings)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """The resolved scenario as nested plain data (for JSON and TOML provenance)."""
+        return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
+
+    def flat(self) -> dict[str, Any]:
+        """All keys as ``section.key`` -> value."""
+        return {f"{s}.{k}": v for s, table in self.to_dict().items() for k, v in table.items()}
+
+    def with_values(self, values: dict[str, Any]) -> Scenario:
+        """A copy with ``{"t_v": 2.5, "run.seed": 3, ...}`` applied (keys resolved)."""
+        tables = self.to_dict()
+        for key, value in values.items():
+            section, name = resolve_key(key)
+            tables[section][name] = value
+        return _build(tables)
+
+
+def key_index() -> dict[str, list[str]]:
+    """Bare key -> the sections that define it."""
+    index: dict[str, list[str]] = {}
+    for section, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            index.setdefault(f.name, []).append(section)
+    return index
+
+
+def resolve_key(key: str) -> tuple[str, str]:
+    """Resolve ``t_v`` or ``model.t_v`` to ``("model", "t_v")``; raise ConfigError if unknown."""
+    if "." in key:
+        section, _, name = key.partition(".")
+        cls = SECTIONS.get(section)
+        if cls is None or name not in {f.name for f in dataclasses.fields(cls)}:
+            raise ConfigError(f"{key}: unknown key")
+        return section, name
+    sections = key_index().get(key)
+    if not sections:
+        raise ConfigError(f"{key}: unknown key")
+    if len(sections) > 1:
+        raise ConfigError(f"{key}: ambiguous key, write one of " + ", ".join(f"{s}.{key}" for s in sections))
+    return sections[0], key
+
+
+def _build(tables: dict[str, dict[str, Any]]) -> Scenario:
+    parts = {}
+    for section, cls in SECTIONS.items():
+        known = {f.name for f in dataclasses.fields(cls)}
+        values = tables.get(section, {})
+        for name in values:
+            if name not in known:
+                raise ConfigError(f"{section}.{name}: unknown key")
+        parts[section] = cls(**values)
+    return Scenario(**parts)
+
+
+def scenario_from_mapping(data: dict[str, Any]) -> Scenario:
+    """Build a Scenario from parsed TOML: tables and/or bare top-level keys."""
+    tables: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
+    for key, value in data.items():
+        if key in SECTIONS:
+            if not isinstance(value, dict):
+                raise ConfigError(f"{key}: expected a table [{key}], got {value!r}")
+            for name, item in value.items():
+                section, resolved = resolve_key(f"{key}.{name}")
+                tables[section][resolved] = item
+        elif isinstance(value, dict):
+            raise ConfigError(f"[{key}]: unknown table (known: {', '.join(SECTIONS)})")
+        else:
+            section, name = resolve_key(key)
+            if name in tables[section]:
+                raise ConfigError(f"{section}.{name}: given twice")
+            tables[section][name] = value
+    return _build(tables)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario TOML file; errors name the file and the key."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return scenario_from_mapping(data)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: invalid TOML: {err}") from None
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a scenario file") from None
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{path}: cannot read: {err}") from None
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Parse ``key=value`` from ``--set``; the value is read as a TOML value."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ConfigError(f"--set {text!r}: expected key=value")
+    resolve_key(key)
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()  # a bare word such as traci
+    return key, value
+
+
+def key_docs() -> str:
+    """Markdown table of every scenario key: section, name, default, unit, range, meaning."""
+    rows = ["| key | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
+    for section, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            m = f.metadata
+            rows.append(f"| `{section}.{f.name}` | `{f.default!r}` | {m['unit']} | {_describe_range(m)} | {m['doc']} |")
+    return "\n".join(rows) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(value)
+
+
+def to_toml(scenario: Scenario) -> str:
+    """The resolved scenario as TOML text that :func:`load_scenario` reads back identically."""
+    out = []
+    for section, table in scenario.to_dict().items():
+        out.append(f"[{section}]")
+        out += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+        out.append("")
+    return "\n".join(out)

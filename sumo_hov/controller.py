@@ -1,0 +1,359 @@
+"""The merging controller: steps through the paper's rules on top of a SUMO session.
+
+After every SUMO step, :meth:`MergeController.step` runs a short pipeline of phases:
+
+1. ``_register``: take control of departed AVs (SUMO's speed checks and lane changes
+   off), forget arrived ones;
+2. ``_read``: one subscription read, mapped to the paper's x (the site geometry);
+3. ``_measure``: accumulate the acceleration integrals of Eqs. (6)-(7) and safety checks
+   from the speeds SUMO reports;
+4. ``_decide`` (every decision interval): queue, release (Eqs. 8-11), approach and entry
+   speed, the region rules and the merge gate (Eqs. 4, 5, 13-16), Appendix A episodes;
+5. ``_command``: desired accelerations for every AV (Eq. 1 / 5 with overrides), the lag
+   of Eq. (2), the limits of Eq. (3), and a speed command where the speed changes.
+
+The controller owns each AV's acceleration state; SUMO's car-following never moves an AV.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sumo_hov.acc import follow_demand, lag_step, speed_step
+from sumo_hov.config import ModelParams
+from sumo_hov.merge import (
+    appendix_a_release,
+    appendix_a_trigger,
+    approach_demand,
+    expected_entry_speed,
+    region_decision,
+    release_pair,
+)
+from sumo_hov.sim import Session
+from sumo_hov.site import MergeSite
+
+
+@dataclass
+class Attempt:
+    """The one ramp vehicle of a site that is at x_g or on its way to merging."""
+
+    vid: str
+    queued_at: float
+    """Time it joined the queue (arrival for finite demand, else when placed) [s]."""
+    head_at: float | None = None
+    """Time it stood at x_g as head of the queue [s]."""
+    phase: str = "placed"
+    """placed -> waiting -> approach -> region -> merging."""
+    release_at: float | None = None
+    m_demand: float = 0.0
+
+
+@dataclass
+class Episode:
+    """An Appendix A watch on the follower b of a freshly merged vehicle m."""
+
+    m: str
+    b: str
+    braking: bool = False
+
+
+@dataclass
+class Accumulators:
+    """Running sums and extremes measured from SUMO's reported speeds and positions."""
+
+    acc_sq: float = 0.0
+    """Sum over AV-lane vehicles of the integral of theta(a) a^2 dt (Eq. 6) [m^2/s^3]."""
+    dec_sq: float = 0.0
+    """Same for theta(-a) a^2 (Eq. 7)."""
+    min_gap: float = float("inf")
+    """Smallest bumper-to-bumper gap on the AV lane [m]."""
+    max_decel: float = 0.0
+    """Largest deceleration of an AV-lane vehicle between two steps [m/s^2]."""
+    speed_violations: int = 0
+    """AV-lane samples with a speed outside [0, v_max]."""
+    negative_gaps: int = 0
+    waits: list[float] = field(default_factory=list)
+    queue_times: list[float] = field(default_factory=list)
+    """Release time minus the time the vehicle joined the queue [s]."""
+    entry_speeds: list[float] = field(default_factory=list)
+    queue_samples: int = 0
+    queue_sum: float = 0.0
+    queue_max: int = 0
+
+
+_TOL = 1e-9
+
+
+class MergeController:
+    """Applies the paper's merging method to one merge site of a running simulation."""
+
+    def __init__(
+        self,
+        session: Session,
+        site: MergeSite,
+        params: ModelParams,
+        step_length: float,
+        decision_interval: float,
+        av_types: tuple[str, ...] = ("av", "ramp_av"),
+        ramp_arrivals: np.ndarray | None = None,
+    ):
+        self.session = session
+        self.site = site
+        self.p = params
+        self.dt = step_length
+        self._every = max(1, round(decision_interval / step_length))
+        self._av_types = frozenset(av_types)
+        self._arrivals = None if ramp_arrivals is None else list(np.sort(ramp_arrivals))
+        self._next_arrival = 0
+        self._v_m0 = expected_entry_speed(site.hold_x, params)
+        self._d_prime = params.brake_factor * params.d_max
+        self._a: dict[str, float] = {}
+        self._v_set: dict[str, float] = {}
+        self._v_prev: dict[str, float] = {}
+        self._steps = 0
+        self._placed = 0
+        self.attempt: Attempt | None = None
+        self.episodes: list[Episode] = []
+        self._overrides: dict[str, float] = {}
+        self.events: list[dict] = []
+        self.stats = Accumulators()
+        self.merges = 0
+        self.failed_merges = 0
+        self.departed_by_type: dict[str, int] = {}
+
+    # --- the pipeline --------------------------------------------------------------------
+    def step(self) -> None:
+        """Run all phases once; call after every SUMO step."""
+        t = self.session.time()
+        self._register(t)
+        view = self._read()
+        self._measure(view)
+        if self._steps % self._every == 0:
+            self._decide(t, view)
+        self._command(view)
+        self._steps += 1
+
+    def _register(self, t: float) -> None:
+        for vid in self.session.departed():
+            vtype = self.session.vehicle_type(vid)
+            self.departed_by_type[vtype] = self.departed_by_type.get(vtype, 0) + 1
+            if vtype in self._av_types:
+                self.session.take_control(vid)
+                self._a[vid] = 0.0
+                if self.attempt is not None and vid == self.attempt.vid:
+                    self.attempt.head_at = t
+                    self.attempt.phase = "waiting"
+        for vid in self.session.arrived():
+            self._a.pop(vid, None)
+            self._v_set.pop(vid, None)
+            self._v_prev.pop(vid, None)
+
+    def _read(self) -> _View:
+        snap = self.session.snapshot()
+        lane_x = self.site.lane_x
+        offsets = np.fromiter((lane_x.get(lane, np.nan) for lane in snap.lanes), float, len(snap.lanes))
+        x = snap.pos + offsets
+        av_lanes = self.site.av_lanes
+        on_av = np.fromiter((lane in av_lanes for lane in snap.lanes), bool, len(snap.lanes))
+        order = np.flatnonzero(on_av)
+        order = order[np.argsort(x[order], kind="stable")]
+        ids = [snap.ids[i] for i in order]
+        view = _View(ids, x[order], snap.speed[order])
+        m = self.attempt.vid if self.attempt is not None else None
+        if m is not None and m not in view.index:
+            try:
+                j = snap.ids.index(m)
+            except ValueError:
+                j = -1
+            if j >= 0 and snap.lanes[j] in self.site.ramp_lanes:
+                view.m = (float(x[j]), float(snap.speed[j]))
+        return view
+
+    def _measure(self, view: _View) -> None:
+        s, p = self.stats, self.p
+        v_prev = self._v_prev
+        prev = np.fromiter((v_prev.get(vid, np.nan) for vid in view.ids), float, len(view.ids))
+        acc = (view.v - prev) / self.dt
+        acc = acc[np.isfinite(acc)]
+        s.acc_sq += float(np.sum(acc[acc > 0] ** 2)) * self.dt
+        s.dec_sq += float(np.sum(acc[acc < 0] ** 2)) * self.dt
+        if acc.size:
+            s.max_decel = max(s.max_decel, float(-acc.min()))
+        if view.x.size > 1:
+            gaps = np.diff(view.x) - p.vehicle_length
+            s.min_gap = min(s.min_gap, float(gaps.min()))
+            s.negative_gaps += int(np.count_nonzero(gaps < 0))
+        s.speed_violations += int(np.count_nonzero((view.v < -_TOL) | (view.v > p.v_max + _TOL)))
+        v_prev.update(zip(view.ids, view.v.tolist()))
+        if view.m is not None:
+            v_prev[self.attempt.vid] = view.m[1]
+
+    # --- decisions -----------------------------------------------------------------------
+    def _decide(self, t: float, view: _View) -> None:
+        self._overrides = {}
+        self._update_episodes(t, view)
+        att = self.attempt
+        if att is not None and att.phase == "merging" and att.vid in view.index:
+            self._merge_completed(t, view)
+            att = None
+        if att is None:
+            self._place_next(t)
+            att = self.attempt
+        self._sample_queue(t)
+        if att is None or view.m is None:
+            return
+        x_m, v_m = view.m
+        if att.phase == "merging":
+            raise RuntimeError(f"SUMO did not carry out the lane change of {att.vid} into the AV lane")
+        if att.phase == "waiting":
+            pair = release_pair(view.x, view.v, self.site.hold_x, self.p)
+            if pair is not None:
+                att.phase, att.release_at = "approach", t
+                self.stats.waits.append(t - att.head_at)
+                self.stats.queue_times.append(t - att.queued_at)
+                self._event(t, "release", att.vid, x_m, v_m, a=view.ids[pair + 1], b=view.ids[pair])
+        if att.phase == "approach" and x_m >= 0.0:
+            att.phase = "region"
+            self.stats.entry_speeds.append(v_m)
+        if att.phase == "region":
+            self._region_tick(t, view, att, x_m, v_m)
+
+    def _region_tick(self, t: float, view: _View, att: Attempt, x_m: float, v_m: float) -> None:
+        if x_m + v_m * self.dt >= self.site.merge_length:
+            self.session.remove_vehicle(att.vid)
+            self.failed_merges += 1
+            self._event(t, "failed", att.vid, x_m, v_m)
+            self._forget(att.vid)
+            self.attempt = None
+            view.m = None
+            self._place_next(t)
+            return
+        j = int(np.searchsorted(view.x, x_m))
+        a_id = view.ids[j] if j < len(view.ids) else None
+        b_id = view.ids[j - 1] if j > 0 else None
+        x_a, v_a = (view.x[j], view.v[j]) if a_id else (np.inf, self.p.v_max)
+        x_b, v_b = (view.x[j - 1], view.v[j - 1]) if b_id else (-np.inf, self.p.v_max)
+        d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._a.get(att.vid, 0.0), self.site.merge_length, self.p)
+        att.m_demand = d.m_demand
+        if d.b_demand is not None and b_id is not None:
+            self._overrides[b_id] = d.b_demand
+        if d.merge:
+            self.session.change_lane(att.vid, self.site.target_lane_index, self.dt)
+            att.phase = "merging"
+            self._event(t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule=d.rule, s_a=d.s_a, s_b=d.s_b)
+
+    def _merge_completed(self, t: float, view: _View) -> None:
+        m = self.attempt.vid
+        self.merges += 1
+        i = view.index[m]
+        if i > 0:
+            self.episodes.append(Episode(m=m, b=view.ids[i - 1]))
+        self.attempt = None
+
+    def _update_episodes(self, t: float, view: _View) -> None:
+        kept = []
+        for ep in self.episodes:
+            i, j = view.index.get(ep.m), view.index.get(ep.b)
+            if i is None or j is None or j != i - 1:
+                if ep.braking:
+                    self._event(t, "appendix_a_end", ep.b, m=ep.m, reason="pair broken")
+                continue
+            x_m, v_m, x_b, v_b = view.x[i], view.v[i], view.x[j], view.v[j]
+            released = appendix_a_release(x_m, v_m, x_b, v_b, self.p)
+            if released:
+                if ep.braking:
+                    self._event(t, "appendix_a_end", ep.b, float(x_b), float(v_b), m=ep.m)
+                continue
+            if not ep.braking and appendix_a_trigger(x_m, v_m, x_b, v_b, self.p):
+                ep.braking = True
+                self._event(t, "appendix_a_start", ep.b, float(x_b), float(v_b), m=ep.m)
+            kept.append(ep)
+        self.episodes = kept
+
+    # --- the ramp queue ------------------------------------------------------------------
+    def _queue_length(self, t: float) -> int:
+        """Vehicles that have arrived at the ramp and are not yet placed at x_g."""
+        if self._arrivals is None:
+            return 1
+        while self._next_arrival < len(self._arrivals) and self._arrivals[self._next_arrival] <= t + _TOL:
+            self._next_arrival += 1
+        return self._next_arrival - self._placed
+
+    def _place_next(self, t: float) -> None:
+        if self.attempt is not None or self._queue_length(t) <= 0:
+            return
+        vid = f"{self.site.name}.{self._placed}"
+        queued = t if self._arrivals is None else float(self._arrivals[self._placed])
+        site = self.site
+        self.session.add_vehicle(vid, site.ramp_route, site.ramp_type, 0, site.hold_pos, 0.0)
+        self.attempt = Attempt(vid=vid, queued_at=queued)
+        self._placed += 1
+
+    def _sample_queue(self, t: float) -> None:
+        if self._arrivals is None:
+            return
+        waiting = self._queue_length(t) + (self.attempt is not None and self.attempt.phase in ("placed", "waiting"))
+        s = self.stats
+        s.queue_samples += 1
+        s.queue_sum += waiting
+        s.queue_max = max(s.queue_max, waiting)
+
+    # --- commands ------------------------------------------------------------------------
+    def _command(self, view: _View) -> None:
+        p = self.p
+        n = len(view.ids)
+        ids = list(view.ids)
+        x_lead = np.append(view.x[1:], np.inf) if n else view.x
+        v_lead = np.append(view.v[1:], p.v_max) if n else view.v
+        a = np.fromiter((self._a[vid] for vid in ids), float, n)
+        a_des = follow_demand(x_lead, v_lead, view.x, view.v, a, p)
+        for vid, demand in self._overrides.items():
+            i = view.index.get(vid)
+            if i is not None:
+                a_des[i] = min(a_des[i], demand)
+        for ep in self.episodes:
+            if ep.braking:
+                a_des[view.index[ep.b]] = -self._d_prime
+        v = view.v
+        att = self.attempt
+        if view.m is not None and att.phase != "waiting":
+            v_m = view.m[1]
+            m_des = approach_demand(v_m, self._v_m0, p) if att.phase == "approach" else att.m_demand
+            ids.append(att.vid)
+            a = np.append(a, self._a[att.vid])
+            a_des = np.append(a_des, m_des)
+            v = np.append(v, v_m)
+        elif view.m is not None and att.vid not in self._v_set:
+            self.session.set_speed(att.vid, 0.0)  # hold at x_g
+            self._v_set[att.vid] = 0.0
+        a_new = lag_step(a, a_des, self.dt, p.tau)
+        v_new, a_real = speed_step(v, a_new, self.dt, p.v_max)
+        for vid, speed, acc in zip(ids, v_new.tolist(), a_real.tolist(), strict=True):
+            self._a[vid] = acc
+            if self._v_set.get(vid) != speed:
+                self.session.set_speed(vid, speed)
+                self._v_set[vid] = speed
+
+    # --- bookkeeping ---------------------------------------------------------------------
+    def _forget(self, vid: str) -> None:
+        self._a.pop(vid, None)
+        self._v_set.pop(vid, None)
+        self._v_prev.pop(vid, None)
+
+    def _event(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
+        self.events.append({"time": round(t, 6), "site": self.site.name, "event": kind, "vehicle": vid, "x": x, "speed": v, **extra})
+
+
+class _View:
+    """AV-lane vehicles sorted by x, and the ramp vehicle m if it is on the ramp."""
+
+    __slots__ = ("ids", "x", "v", "index", "m")
+
+    def __init__(self, ids: list[str], x: np.ndarray, v: np.ndarray):
+        self.ids = ids
+        self.x = x
+        self.v = v
+        self.index = {vid: i for i, vid in enumerate(ids)}
+        self.m: tuple[float, float] | None = None

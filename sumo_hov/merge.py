@@ -1,0 +1,168 @@
+"""The merging rules of the paper as pure functions: Eqs. (4), (8)-(16) and Appendix A.
+
+Notation follows the paper: ``m`` is the ramp vehicle, ``a`` the AV-lane vehicle ahead of
+it and ``b`` the one behind; ``x`` is the front-bumper position along the AV lane with
+x = 0 at the start of the merge region, ``hold_x`` is x_g (< 0). A missing ``a`` is
+passed as ``x_a = +inf`` and a missing ``b`` as ``x_b = -inf``. The interpretations of
+ambiguous passages are numbered decisions in ``docs/MODEL.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sumo_hov.acc import appendix_a_constants, follow_demand
+from sumo_hov.config import ModelParams
+
+
+def s_a(x_a, v_a, x_m, v_m, p: ModelParams):
+    """Eq. (4a): S_a = x_a - x_m - D - h v_m + T_v (v_a - v_m)."""
+    return x_a - x_m - p.D - p.h * v_m + p.t_v * (v_a - v_m)
+
+
+def s_b(x_m, v_m, x_b, v_b, p: ModelParams):
+    """Eq. (4b): S_b = x_m - x_b - D - h v_b + T_v (v_m - v_b)."""
+    return x_m - x_b - p.D - p.h * v_b + p.t_v * (v_m - v_b)
+
+
+def hold_time(hold_x: float, p: ModelParams) -> float:
+    """Eq. (10c): T_m, time from x_g to x = 0 at constant a_max."""
+    return math.sqrt(-2.0 * hold_x / p.a_max)
+
+
+def expected_entry_speed(hold_x: float, p: ModelParams) -> float:
+    """v_m0 = a_max T_m, the expected speed of m at x = 0 (below Eq. 11)."""
+    return p.a_max * hold_time(hold_x, p)
+
+
+def min_merge_spacing(p: ModelParams) -> float:
+    """Smallest spacing x_a - x_b of a mergeable gap: 2 (h v_max + D) (Sec. 2, decision 1)."""
+    return 2.0 * (p.h * p.v_max + p.D)
+
+
+def release_pair(x, v, hold_x: float, p: ModelParams) -> int | None:
+    """Eqs. (8)-(11): index ``i`` of the pair (b = i, a = i + 1) that allows release now.
+
+    ``x`` and ``v`` describe the AV-lane vehicles sorted by increasing x. Of all pairs
+    that satisfy the rule, the one nearest the merge region is returned; None if none.
+    """
+    x = np.asarray(x, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if x.size < 2:
+        return None
+    x_b, v_b, x_a, v_a = x[:-1], v[:-1], x[1:], v[1:]
+    t_m = hold_time(hold_x, p)
+    v_m0 = p.a_max * t_m
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_a = np.where(v_a > 0, -x_a / v_a, np.inf)
+        t_b = np.where(v_b > 0, -x_b / v_b, np.inf)
+        ok = (x_b < 0) & (x_a >= x_b + 2.0 * (p.h * v_b + p.D))  # Eqs. (8), (9)
+        ok &= (t_a < t_m) & (t_m < t_b)
+        ok &= t_m > t_a + p.D / v_a + (p.h + p.t_v) * v_m0 / v_a - p.t_v  # Eq. (11a)
+        ok &= t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b  # Eq. (11b)
+    hits = np.flatnonzero(ok)
+    return int(hits[-1]) if hits.size else None
+
+
+def approach_demand(v_m, v_m0: float, p: ModelParams):
+    """Eq. (12): a_m^d = min{k (v_m0 - v_m), a_max} while x_g < x_m < 0."""
+    return np.minimum(p.k * (v_m0 - v_m), p.a_max)
+
+
+def gap_verified(x_a, x_b, p: ModelParams):
+    """Verification of Sec. 2: the gap between a and b is at least 2 h v_max + D.
+
+    Written as spacing, x_a - x_b >= 2 (h v_max + D) (decision 1).
+    """
+    return x_a - x_b >= min_merge_spacing(p)
+
+
+def eq14_demand(x_a, v_a, x_b, v_b, x_m, v_m, a_m, use_b: bool, p: ModelParams):
+    """Eq. (14): demand of m when verification fails.
+
+    ``use_b`` selects Eq. (14c) (position m ahead of b) instead of Eq. (14b) (follow a).
+    With ``p.eq14_with_d`` the spacing includes D as in Eqs. (1), (4), (5) (decision 3).
+    """
+    d = p.D if p.eq14_with_d else 0.0
+    if use_b:
+        big_a = -(p.alpha / p.h * (x_m - x_b - d - p.h * v_b) + p.k * (v_m - v_b))
+    else:
+        big_a = p.alpha / p.h * (x_a - x_m - d - p.h * v_m) + p.k * (v_a - v_m)
+    return min(max(-p.d_max, big_a - p.xi * a_m), p.a_max)
+
+
+@dataclass(frozen=True)
+class RegionDecision:
+    """What the rules decide for m (and possibly b) at one decision tick in 0 < x_m < L."""
+
+    m_demand: float
+    """Desired acceleration of m [m/s^2]."""
+    b_demand: float | None
+    """Desired acceleration imposed on b (Eqs. 13, 16), or None to leave b to its ACC."""
+    merge: bool
+    """True when the gate of Eq. (4) and the 10 m gap allow the lane change now."""
+    rule: str
+    """Which equation decided: merge, eq5, eq5+eq13, eq14b, eq14c, eq15, eq16."""
+    s_a: float
+    s_b: float
+    verified: bool
+
+
+def region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, merge_length: float, p: ModelParams) -> RegionDecision:
+    """Rules for an unmerged m inside the merge region (Eqs. 4, 5, 13-16; decisions 2, 4, 5).
+
+    Order: (i) merge if the gap is verified, S_a >= 0, S_b >= 0 and x_a - x_m - D is at
+    least ``merge_min_gap``; (ii) past L/2, Eq. (15) if S_a < 0, else Eq. (16) if
+    S_b < 0; (iii) in a verified gap Eq. (5) for m, with Eq. (13) for b if S_b < 0;
+    (iv) otherwise Eq. (14): (14c) if only S_b < 0, else (14b).
+    """
+    sa = float(s_a(x_a, v_a, x_m, v_m, p))
+    sb = float(s_b(x_m, v_m, x_b, v_b, p))
+    verified = bool(gap_verified(x_a, x_b, p))
+    follow_a = float(follow_demand(x_a, v_a, x_m, v_m, a_m, p))
+
+    def decide(m_demand, rule, b_demand=None, merge=False):
+        return RegionDecision(float(m_demand), b_demand, merge, rule, sa, sb, verified)
+
+    if verified and sa >= 0 and sb >= 0 and x_a - x_m - p.D >= p.merge_min_gap:
+        return decide(follow_a, "merge", merge=True)
+    if x_m >= 0.5 * merge_length:
+        if sa < 0:
+            return decide(-0.5 * p.d_max, "eq15")
+        if sb < 0:
+            return decide(0.0, "eq16", b_demand=-p.d_max)
+    if verified:
+        if sb < 0:
+            return decide(follow_a, "eq5+eq13", b_demand=-p.d_max)
+        return decide(follow_a, "eq5")
+    use_b = sb < 0 <= sa
+    m_demand = eq14_demand(x_a, v_a, x_b, v_b, x_m, v_m, a_m, use_b, p)
+    return decide(m_demand, "eq14c" if use_b else "eq14b")
+
+
+def appendix_a_trigger(x_m, v_m, x_b, v_b, p: ModelParams) -> bool:
+    """Appendix A trigger: (x_m - x_b - D - h v_b) + (h k / alpha)(v_m - v_b) < 0.
+
+    That is, b's linear ACC demand towards the merged m turns negative (decision 6).
+    """
+    return bool((x_m - x_b - p.D - p.h * v_b) + (p.h * p.k / p.alpha) * (v_m - v_b) < 0)
+
+
+def appendix_a_release(x_m, v_m, x_b, v_b, p: ModelParams) -> bool:
+    """Appendix A end of the d'_max braking of b (decision 6).
+
+    Braking stops once alpha/h (x_m - x_b - D - h v_b) + k (v_m - v_b) > -d'_max and
+    v_b < v_m + d'_max T; a b already no faster than m needs no more braking.
+    """
+    d_prime = p.brake_factor * p.d_max
+    big_t = appendix_a_constants(p)["T"]
+    demand = p.alpha / p.h * (x_m - x_b - p.D - p.h * v_b) + p.k * (v_m - v_b)
+    return bool(v_b <= v_m or (demand > -d_prime and v_b < v_m + d_prime * big_t))
+
+
+def appendix_a_needed(v_m, v_b, p: ModelParams) -> bool:
+    """Whether the speed step v_b - v_m could still make b's ACC response exceed d'_max (Eq. A1)."""
+    return bool(v_b - v_m >= p.brake_factor * p.d_max * appendix_a_constants(p)["T"])

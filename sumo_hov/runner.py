@@ -1,0 +1,190 @@
+"""One run end to end: network, demand, SUMO, controller, metrics, output folder.
+
+The output folder holds everything needed to inspect or repeat the run: the plain-XML
+network and the built net, the route file, a ``.sumocfg`` that opens the scenario in
+sumo-gui, SUMO's tripinfo and collision outputs, the controller's events, the resolved
+scenario (``scenario.toml``) and ``result.json``. ``result.json`` is written last and
+atomically, so a folder without it is an incomplete run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from sumo_hov import __version__
+from sumo_hov.config import Scenario, to_toml
+from sumo_hov.controller import MergeController
+from sumo_hov.demand import (
+    AV_TYPE,
+    MAIN_PREFIX,
+    expected_flow,
+    platoon_schedule,
+    ramp_arrivals,
+    streams,
+    sumo_seed,
+    write_routes,
+)
+from sumo_hov.metrics import count_collisions, mean_or_nan, normalised_rms, read_trips
+from sumo_hov.network import NET_FILE, NetworkSpec, build_network
+from sumo_hov.sim import Session, sumo_version
+from sumo_hov.site import MergeSite
+
+ROUTES = "hov.rou.xml"
+CONFIG = "hov.sumocfg"
+TRIPINFO = "tripinfo.xml"
+COLLISIONS = "collisions.xml"
+RESULT = "result.json"
+EVENTS = "events.csv"
+
+
+def sumo_options(scenario: Scenario) -> dict[str, str]:
+    """SUMO options of a run (also written into the .sumocfg)."""
+    run = scenario.run
+    return {
+        "net-file": NET_FILE,
+        "route-files": ROUTES,
+        "begin": "0",
+        "end": f"{run.duration:g}",
+        "step-length": f"{run.step_length:g}",
+        "step-method.ballistic": "true",
+        "seed": str(sumo_seed(run.seed)),
+        "time-to-teleport": "-1",
+        "collision.action": "warn",
+        "collision.mingap-factor": "0",
+        "collision.check-junctions": "true",
+        "collision-output": COLLISIONS,
+        "tripinfo-output": TRIPINFO,
+        "precision": "6",
+        "no-step-log": "true",
+        "duration-log.disable": "true",
+    }
+
+
+def write_sumocfg(folder: Path, options: dict[str, str]) -> Path:
+    """A .sumocfg with the run's options, so the scenario opens in sumo-gui as run."""
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<configuration>"]
+    lines += [f'    <{key} value="{value}"/>' for key, value in options.items()]
+    lines.append("</configuration>")
+    path = folder / CONFIG
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _clean(value: Any) -> Any:
+    """NaN and inf become None, so results are valid JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def prepare(scenario: Scenario, out: Path) -> tuple[NetworkSpec, Path]:
+    """Write network, routes and .sumocfg of a scenario into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / RESULT).unlink(missing_ok=True)
+    spec = NetworkSpec(scenario.geometry)
+    build_network(spec, out)
+    rng = streams(scenario.run.seed)["mainline"]
+    schedule = platoon_schedule(scenario.run.duration, scenario.demand, scenario.model, rng)
+    write_routes(out / ROUTES, scenario, spec, schedule)
+    (out / "scenario.toml").write_text(to_toml(scenario), encoding="utf-8")
+    cfg = write_sumocfg(out, sumo_options(scenario))
+    return spec, cfg
+
+
+def run_scenario(
+    scenario: Scenario,
+    out: Path,
+    gui: bool = False,
+    on_step: Callable[[float], None] | None = None,
+) -> dict[str, Any]:
+    """Run one scenario into folder ``out`` and return its metrics (also in result.json)."""
+    out = Path(out)
+    started = time.perf_counter(), time.process_time()
+    spec, cfg = prepare(scenario, out)
+    run = scenario.run
+    arrivals = None
+    if scenario.demand.ramp_veh_per_h > 0:
+        arrivals = ramp_arrivals(run.duration, scenario.demand.ramp_veh_per_h, streams(run.seed)["ramp"])
+    args = ["-c", str(cfg)] + (["--start", "true", "--quit-on-end", "true"] if gui else [])
+    backend = "traci" if gui else run.backend
+    site = MergeSite.from_spec(spec)
+    n_steps = round(run.duration / run.step_length)
+    with Session(args, backend=backend, gui=gui) as session:
+        ctrl = MergeController(session, site, scenario.model, run.step_length, run.decision_interval, ramp_arrivals=arrivals)
+        for _ in range(n_steps):
+            session.step()
+            ctrl.step()
+            if on_step is not None:
+                on_step(run.step_length)
+    result = collect_metrics(scenario, out, ctrl)
+    result.update(
+        wall_time_s=time.perf_counter() - started[0],
+        cpu_time_s=time.process_time() - started[1],
+        backend=backend,
+        sumo_version=sumo_version(),
+        sumo_hov_version=__version__,
+    )
+    write_events(out / EVENTS, ctrl.events)
+    result = {k: _clean(v) for k, v in result.items()}
+    write_json_atomic(out / RESULT, result)
+    return result
+
+
+def collect_metrics(scenario: Scenario, out: Path, ctrl: MergeController) -> dict[str, Any]:
+    """The metrics of a finished run, from SUMO's outputs and the controller's sums."""
+    p, t_max = scenario.model, scenario.run.duration
+    trips = read_trips(out / TRIPINFO, MAIN_PREFIX, p.v_max)
+    s = ctrl.stats
+    m = ctrl.merges
+    return {
+        "t_ave_s": mean_or_nan(trips.time_loss),
+        "t_ave_step_s": mean_or_nan(trips.step_delay),
+        "a_tot": normalised_rms(s.acc_sq, m, t_max),
+        "d_tot": normalised_rms(s.dec_sq, m, t_max),
+        "merge_rate_per_s": m / t_max,
+        "merges": m,
+        "failed_merges": ctrl.failed_merges,
+        "collisions": count_collisions(out / COLLISIONS),
+        "mean_wait_s": mean_or_nan(s.waits),
+        "mean_queue_time_s": mean_or_nan(s.queue_times),
+        "mean_queue_length": s.queue_sum / s.queue_samples if s.queue_samples else math.nan,
+        "max_queue_length": s.queue_max if s.queue_samples else math.nan,
+        "entry_speed_mps": mean_or_nan(s.entry_speeds),
+        "inflow_veh_per_s": ctrl.departed_by_type.get(AV_TYPE, 0) / t_max,
+        "expected_inflow_veh_per_s": expected_flow(scenario.demand, p),
+        "completed_trips": int(trips.time_loss.size),
+        "max_depart_delay_s": float(trips.depart_delay.max()) if trips.depart_delay.size else 0.0,
+        "min_gap_m": s.min_gap,
+        "max_decel_mps2": s.max_decel,
+        "speed_violations": s.speed_violations,
+        "negative_gaps": s.negative_gaps,
+        "appendix_a_brakings": sum(e["event"] == "appendix_a_start" for e in ctrl.events),
+        "t_max_s": t_max,
+        "seed": scenario.run.seed,
+        "params": scenario.to_dict(),
+    }
+
+
+EVENT_FIELDS = ("time", "site", "event", "vehicle", "x", "speed", "a", "b", "m", "rule", "s_a", "s_b", "reason")
+
+
+def write_events(path: Path, events: list[dict]) -> None:
+    """The controller's events as a tidy CSV table, one row per event."""
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=EVENT_FIELDS)
+        writer.writeheader()
+        writer.writerows(events)
+    os.replace(tmp, path)

@@ -1,0 +1,155 @@
+"""The only module that talks to SUMO: a session over libsumo or TraCI.
+
+A ``Session`` starts SUMO with an argument list, steps it, and exchanges plain data:
+``snapshot()`` returns the subscribed vehicles' lane, position and speed; the command
+methods set speeds, request lane changes, add and remove vehicles. libsumo and TraCI
+expose the same API, so one code path serves both; the backend is an explicit argument.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+_SUBSCRIBED = None  # filled lazily with the traci constants, to keep import side-effect free
+_labels = itertools.count()
+
+
+class SumoError(RuntimeError):
+    """SUMO could not be started or failed during the run; the message names the stage."""
+
+
+def _constants():
+    global _SUBSCRIBED
+    import traci.constants as tc
+
+    if _SUBSCRIBED is None:
+        _SUBSCRIBED = (tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_SPEED)
+    return tc
+
+
+def _backend_module(backend: str):
+    if backend == "libsumo":
+        import libsumo
+
+        return libsumo
+    if backend == "traci":
+        import traci
+
+        return traci
+    raise ValueError(f"unknown backend {backend!r} (libsumo or traci)")
+
+
+def sumo_binary(gui: bool = False) -> str:
+    """Path of the sumo (or sumo-gui) binary, found when a simulation starts."""
+    import sumolib
+
+    return sumolib.checkBinary("sumo-gui" if gui else "sumo")
+
+
+def sumo_version() -> str:
+    import sumolib
+
+    return getattr(sumolib, "__version__", "unknown")
+
+
+@dataclass
+class Snapshot:
+    """State of the subscribed vehicles after a step, as parallel sequences."""
+
+    ids: list[str]
+    lanes: list[str]
+    pos: np.ndarray
+    """Lane position of the front bumper [m]."""
+    speed: np.ndarray
+    """Speed [m/s]."""
+
+
+class Session:
+    """A running SUMO simulation driven over libsumo or TraCI."""
+
+    def __init__(self, args: list[str], backend: str = "libsumo", gui: bool = False):
+        if gui and backend != "traci":
+            raise SumoError("start: sumo-gui needs the traci backend")
+        self.backend = backend
+        tc = _constants()
+        self._tc = tc
+        module = _backend_module(backend)
+        cmd = [sumo_binary(gui)] + list(args)
+        try:
+            if backend == "libsumo":
+                module.start(cmd)
+                self._api = module
+            else:
+                label = f"sumo-hov-{next(_labels)}"
+                module.start(cmd, label=label)
+                self._api = module.getConnection(label)
+        except Exception as err:  # noqa: BLE001 - SUMO raises several unrelated types
+            raise SumoError(f"start: SUMO did not start ({err}); command: {' '.join(cmd)}") from err
+        self._open = True
+
+    # --- time -----------------------------------------------------------------------
+    def step(self) -> None:
+        self._api.simulationStep()
+
+    def time(self) -> float:
+        return self._api.simulation.getTime()
+
+    def departed(self) -> tuple[str, ...]:
+        return tuple(self._api.simulation.getDepartedIDList())
+
+    def arrived(self) -> tuple[str, ...]:
+        return tuple(self._api.simulation.getArrivedIDList())
+
+    def collisions(self) -> int:
+        """Collisions SUMO detected in the last step."""
+        return int(self._api.simulation.getCollidingVehiclesNumber())
+
+    # --- vehicles -------------------------------------------------------------------
+    def vehicle_type(self, vid: str) -> str:
+        return self._api.vehicle.getTypeID(vid)
+
+    def take_control(self, vid: str) -> None:
+        """Subscribe to a vehicle and switch off SUMO's own speed checks and lane changes."""
+        vehicle = self._api.vehicle
+        vehicle.subscribe(vid, _SUBSCRIBED)
+        vehicle.setSpeedMode(vid, 0)
+        vehicle.setLaneChangeMode(vid, 0)
+
+    def snapshot(self) -> Snapshot:
+        tc = self._tc
+        results: dict[str, dict[int, Any]] = self._api.vehicle.getAllSubscriptionResults()
+        ids = list(results)
+        values = list(results.values())
+        lanes = [r[tc.VAR_LANE_ID] for r in values]
+        pos = np.fromiter((r[tc.VAR_LANEPOSITION] for r in values), float, len(values))
+        speed = np.fromiter((r[tc.VAR_SPEED] for r in values), float, len(values))
+        return Snapshot(ids, lanes, pos, speed)
+
+    def set_speed(self, vid: str, speed: float) -> None:
+        self._api.vehicle.setSpeed(vid, float(speed))
+
+    def change_lane(self, vid: str, lane_index: int, duration: float) -> None:
+        self._api.vehicle.changeLane(vid, lane_index, duration)
+
+    def add_vehicle(self, vid: str, route: str, vtype: str, lane: int, pos: float, speed: float) -> None:
+        self._api.vehicle.add(
+            vid, route, typeID=vtype, depart="now", departLane=str(lane), departPos=f"{pos:.6f}", departSpeed=f"{speed:.6f}"
+        )
+
+    def remove_vehicle(self, vid: str) -> None:
+        self._api.vehicle.remove(vid, self._tc.REMOVE_VAPORIZED)
+
+    def close(self) -> None:
+        if self._open:
+            self._open = False
+            self._api.close()
+
+    def __enter__(self) -> Session:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
