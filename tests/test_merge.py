@@ -1,0 +1,221 @@
+"""Eqs. (4), (8)-(16) and the Appendix A rules, without SUMO."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sumo_hov.config import ModelParams
+from sumo_hov.merge import (
+    appendix_a_release,
+    appendix_a_trigger,
+    approach_demand,
+    eq14_demand,
+    expected_entry_speed,
+    gap_verified,
+    hold_time,
+    min_merge_spacing,
+    region_decision,
+    release_pair,
+    s_a,
+    s_b,
+)
+
+P = ModelParams()  # Table 1, T_v = 2.5 s, v_max = 38 m/s
+L = 500.0
+X_G = -150.0
+
+
+def test_gate_values_follow_eq_4():
+    # x_a - x_m = 60, v_a = 38, v_m = 28: 60 - 7.5 - 28 + 2.5 * 10
+    assert s_a(60.0, 38.0, 0.0, 28.0, P) == pytest.approx(49.5)
+    # x_m - x_b = 60, v_b = 38: 60 - 7.5 - 38 + 2.5 * (-10)
+    assert s_b(0.0, 28.0, -60.0, 38.0, P) == pytest.approx(-10.5)
+
+
+def test_a_slow_merger_needs_more_room_behind_than_ahead():
+    """T_v moves the merge point forward: S_b loses what S_a gains (Fig. 1b)."""
+    p0 = ModelParams(t_v=0.0)
+    assert s_a(60.0, 38.0, 0.0, 28.0, P) > s_a(60.0, 38.0, 0.0, 28.0, p0)
+    assert s_b(0.0, 28.0, -60.0, 38.0, P) < s_b(0.0, 28.0, -60.0, 38.0, p0)
+
+
+def test_hold_time_and_expected_entry_speed_for_table_1():
+    assert hold_time(X_G, P) == pytest.approx(10.0)
+    assert expected_entry_speed(X_G, P) == pytest.approx(30.0)
+
+
+def test_minimum_mergeable_spacing_is_twice_headway_plus_d():
+    assert min_merge_spacing(P) == pytest.approx(2 * (38.0 + 7.5))
+    assert gap_verified(91.0, 0.0, P)
+    assert not gap_verified(90.9, 0.0, P)
+
+
+def _pair(x_b, spacing, v=38.0):
+    return np.array([x_b, x_b + spacing]), np.array([v, v])
+
+
+def _release_window(p):
+    """Range of x_b for which a pair with spacing 150 m allows release (Eqs. 10-11)."""
+    t_m = hold_time(X_G, p)
+    v_m0 = p.a_max * t_m
+    v, spacing = 38.0, 150.0
+    # 11a: t_m > -x_a/v + D/v + (h + T_v) v_m0 / v - T_v  ->  x_a > ...
+    xa_min = -v * (t_m - p.D / v - (p.h + p.t_v) * v_m0 / v + p.t_v)
+    # 11b: t_m < -x_b/v - D/v - h - T_v + T_v v_m0 / v  ->  x_b < ...
+    xb_max = -v * (t_m + p.D / v + p.h + p.t_v - p.t_v * v_m0 / v)
+    return xa_min - spacing, xb_max
+
+
+def test_ramp_vehicle_is_released_when_a_large_gap_arrives_on_time():
+    lo, hi = _release_window(P)
+    assert lo < hi
+    x, v = _pair(0.5 * (lo + hi), 150.0)
+    assert release_pair(x, v, X_G, P) == 0
+
+
+def test_ramp_vehicle_is_not_released_when_gap_arrives_too_early():
+    lo, hi = _release_window(P)
+    x, v = _pair(hi + 1.0, 150.0)  # b already too close to the merge region
+    assert release_pair(x, v, X_G, P) is None
+
+
+def test_ramp_vehicle_is_not_released_when_gap_is_still_too_far():
+    lo, hi = _release_window(P)
+    x, v = _pair(lo - 1.0, 150.0)  # a has not come close enough (11a fails)
+    assert release_pair(x, v, X_G, P) is None
+
+
+def test_gap_smaller_than_eq_9_is_never_used():
+    lo, hi = _release_window(P)
+    spacing = 2 * (P.h * 38.0 + P.D) - 0.1
+    x, v = _pair(0.5 * (lo + hi), spacing)
+    assert release_pair(x, v, X_G, P) is None
+
+
+def test_pair_whose_trailing_vehicle_passed_x_zero_is_ignored():
+    x, v = _pair(1.0, 400.0)
+    assert release_pair(x, v, X_G, P) is None
+
+
+def test_release_picks_the_qualifying_pair_nearest_the_merge_region():
+    lo, hi = _release_window(P)
+    xb = 0.5 * (lo + hi)
+    # three vehicles: the pair (0, 1) is a platoon gap, the pair (1, 2) qualifies
+    x = np.array([xb - 45.5, xb, xb + 150.0])
+    assert release_pair(x, np.full(3, 38.0), X_G, P) == 1
+
+
+def test_minimal_gap_admits_a_release_window_at_any_t_v():
+    """T_v cancels from the width of the window of Eq. (11): T_b - T_a must exceed 2D/v + h v_m0/v + h."""
+    spacing = min_merge_spacing(P)
+    for t_v in (0.0, 2.5, 4.0):
+        p = ModelParams(t_v=t_v)
+        hits = [release_pair(*_pair(xb, spacing), X_G, p) is not None for xb in np.arange(-1000.0, 0.0, 0.5)]
+        assert any(hits)
+    assert not any(release_pair(*_pair(xb, spacing - 9.0), X_G, P) is not None for xb in np.arange(-1000.0, 0.0, 0.5))
+
+
+def test_approach_acceleration_follows_eq_12():
+    assert approach_demand(0.0, 30.0, P) == P.a_max
+    assert approach_demand(29.0, 30.0, P) == pytest.approx(1.0)
+    assert approach_demand(31.0, 30.0, P) == pytest.approx(-1.0)
+
+
+def _region(x_a, x_b, x_m, v_m=28.0, v_a=38.0, v_b=38.0, a_m=0.0, p=P):
+    return region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, L, p)
+
+
+def test_merge_happens_when_both_gate_conditions_hold_in_a_verified_gap():
+    d = _region(x_a=150.0, x_b=0.0, x_m=90.0)
+    assert d.verified and d.s_a >= 0 and d.s_b >= 0
+    assert d.merge and d.rule == "merge"
+
+
+def test_no_merge_inside_a_platoon_even_if_both_conditions_hold():
+    # spacing 90 m < 91 m: not a gap between platoons, although S_a, S_b >= 0
+    d = _region(x_a=90.0, x_b=0.0, x_m=40.0, v_m=28.0, v_a=38.0, v_b=28.0)
+    assert not d.verified and d.s_a >= 0 and d.s_b >= 0
+    assert not d.merge
+    assert _region(x_a=91.0, x_b=0.0, x_m=40.0, v_m=28.0, v_a=38.0, v_b=28.0).merge
+
+
+def test_merge_needs_ten_metres_between_a_and_m():
+    # S_a >= 0 through the speed term alone, but x_a - x_m - D < 10 m
+    d = _region(x_a=200.0, x_b=0.0, x_m=200.0 - P.D - 5.0, v_m=28.0)
+    assert d.s_a >= 0 and d.s_b >= 0
+    assert not d.merge
+
+
+def test_verified_gap_with_s_b_negative_makes_b_brake_at_d_max_eq_13():
+    d = _region(x_a=200.0, x_b=0.0, x_m=50.0)
+    assert d.verified and d.s_b < 0 <= d.s_a
+    assert d.rule == "eq5+eq13" and d.b_demand == -P.d_max and not d.merge
+
+
+def test_verified_gap_with_s_a_negative_lets_m_follow_a_eq_5():
+    d = _region(x_a=140.0, x_b=0.0, x_m=130.0, v_m=30.0)
+    assert d.verified and d.s_a < 0
+    assert d.rule == "eq5" and d.b_demand is None
+    assert d.m_demand == -P.d_max  # Eq. (5) is clipped at -d_max
+
+
+def test_past_midpoint_s_a_negative_makes_m_brake_at_half_d_max_eq_15():
+    d = _region(x_a=L / 2 + 20.0, x_b=L / 2 - 200.0, x_m=L / 2 + 1.0, v_m=38.0)
+    assert d.s_a < 0
+    assert d.rule == "eq15" and d.m_demand == -P.d_max / 2
+
+
+def test_past_midpoint_s_b_negative_holds_m_and_brakes_b_eq_16():
+    d = _region(x_a=L / 2 + 200.0, x_b=L / 2 - 20.0, x_m=L / 2 + 1.0)
+    assert d.s_b < 0 <= d.s_a
+    assert d.rule == "eq16" and d.m_demand == 0.0 and d.b_demand == -P.d_max
+
+
+def test_before_midpoint_the_same_situation_uses_eq_13_not_eq_16():
+    d = _region(x_a=L / 2 + 200.0 - 10.0, x_b=L / 2 - 20.0 - 10.0, x_m=L / 2 - 9.0)
+    assert d.rule == "eq5+eq13"
+
+
+def test_unverified_gap_uses_eq_14b_or_eq_14c_by_the_signs():
+    near_a = _region(x_a=60.0, x_b=0.0, x_m=50.0)
+    assert not near_a.verified and near_a.s_a < 0
+    assert near_a.rule == "eq14b"
+    near_b = _region(x_a=85.0, x_b=0.0, x_m=30.0, v_m=38.0)
+    assert not near_b.verified and near_b.s_b < 0 <= near_b.s_a
+    assert near_b.rule == "eq14c"
+
+
+def test_eq_14_is_bounded_and_includes_d_only_when_asked():
+    # x_a - x_m = 38 m, equal speeds: with D the demand is alpha/h (38 - 7.5 - 30) = 1
+    with_d = eq14_demand(68.0, 30.0, 0.0, 38.0, 30.0, 30.0, 0.0, False, P)
+    without_d = eq14_demand(68.0, 30.0, 0.0, 38.0, 30.0, 30.0, 0.0, False, ModelParams(eq14_with_d=False))
+    assert with_d == pytest.approx(1.0)
+    assert without_d == P.a_max  # alpha/h (38 - 30) = 16, limited by Eq. (14a)
+    # Eq. (14c): m 20 m ahead of b at equal speeds; with D: -(2 (20 - 7.5 - 38)) = 51 -> a_max
+    assert eq14_demand(np.inf, 38.0, 0.0, 38.0, 20.0, 38.0, 0.0, True, P) == P.a_max
+    assert eq14_demand(np.inf, 38.0, 0.0, 38.0, 46.0, 38.0, 0.0, True, P) == pytest.approx(-1.0)
+    assert -P.d_max <= eq14_demand(-1e3, 0.0, 0.0, 38.0, 30.0, 30.0, 0.0, False, P) <= P.a_max
+
+
+def test_missing_neighbours_count_as_infinitely_far():
+    d = _region(x_a=math.inf, x_b=-math.inf, x_m=10.0)
+    assert d.merge
+
+
+def test_appendix_a_triggers_when_bs_linear_demand_turns_negative():
+    # b at v_max exactly at equilibrium distance behind a slower merged m
+    x_b = -(P.D + P.h * 38.0)
+    assert appendix_a_trigger(0.0, 28.0, x_b, 38.0, P)
+    assert not appendix_a_trigger(0.0, 38.0, x_b - 1.0, 38.0, P)
+
+
+def test_appendix_a_braking_stops_once_speed_difference_is_below_d_prime_times_t():
+    d_prime, big_t = 1.5 * P.d_max, 2.0
+    far = -200.0
+    assert not appendix_a_release(0.0, 28.0, far, 28.0 + d_prime * big_t + 0.1, P)
+    assert appendix_a_release(0.0, 28.0, far, 28.0 + d_prime * big_t - 0.1, P)
+    # close behind: demand below -d'_max keeps braking even with a small speed difference
+    assert not appendix_a_release(0.0, 28.0, -(P.D + P.h * 30.0) + 3.0, 30.0, P)
+    # b already slower than m: nothing left to brake for
+    assert appendix_a_release(0.0, 28.0, -10.0, 27.0, P)
