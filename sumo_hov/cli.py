@@ -87,9 +87,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(json.dumps(result, indent=2))
     else:
         run = scenario.run
-        print(f"sumo-hov run: T_v = {scenario.model.t_v} s, v_max = {scenario.model.v_max} m/s, "
-              f"L_plat = {scenario.demand.l_plat}, N_plat = {scenario.demand.n_plat}, "
-              f"T_max = {run.duration:g} s, seed {run.seed}, {result['backend']}")
+        print(
+            f"sumo-hov run: T_v = {scenario.model.t_v} s, v_max = {scenario.model.v_max} m/s, "
+            f"L_plat = {scenario.demand.l_plat}, N_plat = {scenario.demand.n_plat}, "
+            f"T_max = {run.duration:g} s, seed {run.seed}, {result['backend']}"
+        )
         print(format_table(result))
         print(f"output: {out}")
     return 0

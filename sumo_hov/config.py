@@ -82,13 +82,17 @@ class ModelParams(_Validated):
     SECTION = "model"
     t_v: float = _param(2.5, "T_v, velocity-difference coefficient of the merge gate (Eq. 4)", "s", lo=0.0, hi=20.0)
     v_max: float = _param(38.0, "v_max, maximum (and free) speed on the AV lane (Eq. 3b)", "m/s", lo=1.0, hi=70.0)
-    alpha: float = _param(2.0, "alpha, ACC sensitivity to the headway error (Eq. 1)", "1/s", lo=0.0, lo_open=True, hi=20.0)
+    alpha: float = _param(
+        2.0, "alpha, ACC sensitivity to the headway error (Eq. 1)", "1/s", lo=0.0, lo_open=True, hi=20.0
+    )
     h: float = _param(1.0, "h, ACC headway time (Eq. 1)", "s", lo=0.0, lo_open=True, hi=10.0)
     k: float = _param(1.0, "k, ACC relative-velocity gain (Eq. 1)", "1/s", lo=0.0, hi=20.0)
     tau: float = _param(0.5, "tau, first-order response time of the actual acceleration (Eq. 2)", "s", lo=0.0, hi=10.0)
     xi: float = _param(0.6, "xi, ACC acceleration-feedback gain (Eq. 1)", "", lo=0.0, hi=10.0)
     d_max: float = _param(2.0, "d_max, largest desired deceleration (Eq. 3a)", "m/s^2", lo=0.0, lo_open=True, hi=15.0)
-    a_max: float = _param(3.0, "a_max, largest desired acceleration (Eq. 3a, Eq. 10c)", "m/s^2", lo=0.0, lo_open=True, hi=15.0)
+    a_max: float = _param(
+        3.0, "a_max, largest desired acceleration (Eq. 3a, Eq. 10c)", "m/s^2", lo=0.0, lo_open=True, hi=15.0
+    )
     vehicle_length: float = _param(5.0, "physical vehicle length (SUMO length)", "m", lo=0.0, lo_open=True, hi=30.0)
     min_gap: float = _param(2.5, "safety margin; D = vehicle_length + min_gap (SUMO minGap)", "m", lo=0.0, hi=30.0)
     merge_min_gap: float = _param(10.0, "minimum gap x_a - x_m - D required to merge (Sec. 2)", "m", lo=0.0, hi=200.0)
@@ -107,10 +111,14 @@ class Geometry(_Validated):
 
     SECTION = "geometry"
     merge_length: float = _param(500.0, "L, length of the merge region beside the AV lane", "m", lo=10.0, hi=5000.0)
-    hold_x: float = _param(-150.0, "x_g, hold point on the ramp (negative: upstream of x = 0)", "m", lo=-2000.0, hi=-1.0)
+    hold_x: float = _param(
+        -150.0, "x_g, hold point on the ramp (negative: upstream of x = 0)", "m", lo=-2000.0, hi=-1.0
+    )
     ramp_extra: float = _param(50.0, "ramp length upstream of the hold point", "m", lo=10.0, hi=2000.0)
     upstream_length: float = _param(1000.0, "mainline length upstream of the merge region", "m", lo=100.0, hi=20000.0)
-    downstream_length: float = _param(2000.0, "mainline length downstream of the merge region", "m", lo=100.0, hi=50000.0)
+    downstream_length: float = _param(
+        2000.0, "mainline length downstream of the merge region", "m", lo=100.0, hi=50000.0
+    )
     general_lanes: int = _param(2, "general-purpose lanes beside the AV lane", "", lo=0, hi=8)
     general_speed: float = _param(33.33, "speed limit of the general lanes", "m/s", lo=1.0, hi=70.0)
 
@@ -131,7 +139,9 @@ class Demand(_Validated):
     l_plat: float = _param(5.0, "L_plat, platoon-separation factor (Eq. 18)", "", lo=1.0, hi=100.0)
     n_plat: int = _param(6, "N_plat, largest number of gaps in a platoon (Eq. 17)", "", lo=2, hi=100)
     ramp_veh_per_h: float = _param(0.0, "ramp demand; 0 = unlimited queue at x_g", "veh/h", lo=0.0, hi=10000.0)
-    background_veh_per_h: float = _param(0.0, "background traffic on the general lanes (all lanes together)", "veh/h", lo=0.0, hi=20000.0)
+    background_veh_per_h: float = _param(
+        0.0, "background traffic on the general lanes (all lanes together)", "veh/h", lo=0.0, hi=20000.0
+    )
 
 
 @dataclass(frozen=True)
@@ -142,7 +152,9 @@ class RunSettings(_Validated):
     duration: float = _param(1500.0, "T_max, simulated time", "s", lo=0.0, lo_open=True, hi=1e7)
     seed: int = _param(1, "seed for the demand generator and SUMO's --seed", "", lo=0, hi=2**31 - 1)
     step_length: float = _param(0.1, "SUMO step length", "s", lo=0.001, hi=1.0)
-    decision_interval: float = _param(0.1, "interval of release and merge decisions (the paper: 0.1 s)", "s", lo=0.001, hi=10.0)
+    decision_interval: float = _param(
+        0.1, "interval of release and merge decisions (the paper: 0.1 s)", "s", lo=0.001, hi=10.0
+    )
     backend: str = _param("libsumo", "SUMO interface", choices=("libsumo", "traci"))
 
     def __post_init__(self) -> None:

@@ -186,7 +186,7 @@ class MergeController:
             s.min_gap = min(s.min_gap, float(gaps.min()))
             s.negative_gaps += int(np.count_nonzero(gaps < 0))
         s.speed_violations += int(np.count_nonzero((view.v < -_TOL) | (view.v > p.v_max + _TOL)))
-        v_prev.update(zip(view.ids, view.v.tolist()))
+        v_prev.update(zip(view.ids, view.v.tolist(), strict=True))
         if view.m is not None:
             v_prev[self.attempt.vid] = view.m[1]
 
@@ -343,7 +343,9 @@ class MergeController:
         self._v_prev.pop(vid, None)
 
     def _event(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
-        self.events.append({"time": round(t, 6), "site": self.site.name, "event": kind, "vehicle": vid, "x": x, "speed": v, **extra})
+        self.events.append(
+            {"time": round(t, 6), "site": self.site.name, "event": kind, "vehicle": vid, "x": x, "speed": v, **extra}
+        )
 
 
 class _View:

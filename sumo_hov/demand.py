@@ -29,7 +29,11 @@ RAMP_PREFIX = "ramp."
 def streams(seed: int) -> dict[str, np.random.Generator]:
     """Independent generators for the mainline, the ramp, and SUMO's --seed."""
     mainline, ramp, sumo = np.random.SeedSequence(seed).spawn(3)
-    return {"mainline": np.random.default_rng(mainline), "ramp": np.random.default_rng(ramp), "sumo": np.random.default_rng(sumo)}
+    return {
+        "mainline": np.random.default_rng(mainline),
+        "ramp": np.random.default_rng(ramp),
+        "sumo": np.random.default_rng(sumo),
+    }
 
 
 def sumo_seed(seed: int) -> int:
@@ -164,6 +168,8 @@ def routes_xml(scenario: Scenario, spec: NetworkSpec, schedule: PlatoonSchedule,
     return "\n".join(lines) + "\n"
 
 
-def write_routes(path: Path, scenario: Scenario, spec: NetworkSpec, schedule: PlatoonSchedule, av_model: str = "") -> Path:
+def write_routes(
+    path: Path, scenario: Scenario, spec: NetworkSpec, schedule: PlatoonSchedule, av_model: str = ""
+) -> Path:
     path.write_text(routes_xml(scenario, spec, schedule, av_model), encoding="utf-8")
     return path

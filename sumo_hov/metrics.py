@@ -20,6 +20,7 @@ import numpy as np
 class Trips:
     """Completed mainline trips from a tripinfo file."""
 
+    ids: list[str]
     time_loss: np.ndarray
     """SUMO's timeLoss per trip [s]."""
     step_delay: np.ndarray
@@ -30,16 +31,17 @@ class Trips:
 
 def read_trips(path: Path, prefix: str, v_max: float) -> Trips:
     """Parse the trips of vehicles whose ID starts with ``prefix``."""
-    loss, delay, depart = [], [], []
+    ids, loss, delay, depart = [], [], [], []
     for _, elem in ET.iterparse(path, events=("end",)):
         if elem.tag != "tripinfo":
             continue
         if elem.get("id", "").startswith(prefix):
+            ids.append(elem.get("id"))
             loss.append(float(elem.get("timeLoss")))
             delay.append(float(elem.get("duration")) - float(elem.get("routeLength")) / v_max)
             depart.append(float(elem.get("departDelay")))
         elem.clear()
-    return Trips(np.asarray(loss), np.asarray(delay), np.asarray(depart))
+    return Trips(ids, np.asarray(loss), np.asarray(delay), np.asarray(depart))
 
 
 def count_collisions(path: Path) -> int:

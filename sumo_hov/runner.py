@@ -14,8 +14,9 @@ import json
 import math
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from sumo_hov import __version__
 from sumo_hov.config import Scenario, to_toml
@@ -108,8 +109,13 @@ def run_scenario(
     out: Path,
     gui: bool = False,
     on_step: Callable[[float], None] | None = None,
+    extra_args: list[str] | None = None,
 ) -> dict[str, Any]:
-    """Run one scenario into folder ``out`` and return its metrics (also in result.json)."""
+    """Run one scenario into folder ``out`` and return its metrics (also in result.json).
+
+    ``on_step`` is called with the step length after every step (progress bars);
+    ``extra_args`` are further SUMO options, e.g. ``["--fcd-output", "fcd.xml"]``.
+    """
     out = Path(out)
     started = time.perf_counter(), time.process_time()
     spec, cfg = prepare(scenario, out)
@@ -117,12 +123,14 @@ def run_scenario(
     arrivals = None
     if scenario.demand.ramp_veh_per_h > 0:
         arrivals = ramp_arrivals(run.duration, scenario.demand.ramp_veh_per_h, streams(run.seed)["ramp"])
-    args = ["-c", str(cfg)] + (["--start", "true", "--quit-on-end", "true"] if gui else [])
+    args = ["-c", str(cfg)] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + list(extra_args or [])
     backend = "traci" if gui else run.backend
     site = MergeSite.from_spec(spec)
     n_steps = round(run.duration / run.step_length)
     with Session(args, backend=backend, gui=gui) as session:
-        ctrl = MergeController(session, site, scenario.model, run.step_length, run.decision_interval, ramp_arrivals=arrivals)
+        ctrl = MergeController(
+            session, site, scenario.model, run.step_length, run.decision_interval, ramp_arrivals=arrivals
+        )
         for _ in range(n_steps):
             session.step()
             ctrl.step()

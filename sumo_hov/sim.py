@@ -137,10 +137,18 @@ class Session:
 
     def add_vehicle(self, vid: str, route: str, vtype: str, lane: int, pos: float, speed: float) -> None:
         self._api.vehicle.add(
-            vid, route, typeID=vtype, depart="now", departLane=str(lane), departPos=f"{pos:.6f}", departSpeed=f"{speed:.6f}"
+            vid,
+            route,
+            typeID=vtype,
+            depart="now",
+            departLane=str(lane),
+            departPos=f"{pos:.6f}",
+            departSpeed=f"{speed:.6f}",
         )
 
     def remove_vehicle(self, vid: str) -> None:
+        """Remove a vehicle now (its subscription first: libsumo would report it unknown)."""
+        self._api.vehicle.unsubscribe(vid)
         self._api.vehicle.remove(vid, self._tc.REMOVE_VAPORIZED)
 
     def close(self) -> None:

@@ -7,9 +7,9 @@ the same scale, so the ramp vehicle's x_m is comparable with x_a and x_b.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
 
 from sumo_hov.demand import RAMP_ROUTE, RAMP_TYPE
 from sumo_hov.network import DOWN, MERGE, RAMP, UP, NetworkSpec

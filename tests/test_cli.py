@@ -1,0 +1,95 @@
+"""The command line: errors, exit codes, JSON output."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from sumo_hov.cli import main
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "--set", "foo=1"],
+        ["run", "--set", "t_v=-1"],
+        ["run", "--set", "n_plat=1.5"],
+        ["run", "--set", "t_v"],
+        ["run", "--duration", "-5"],
+        ["run", "missing.toml"],
+    ],
+)
+def test_bad_input_gives_a_one_line_error_exit_2_and_writes_nothing(argv, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    assert main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("sumo-hov: error:") and "\n" not in err
+    assert not out.exists() and not (tmp_path / "runs").exists()
+
+
+def test_error_names_the_offending_key(capsys):
+    assert main(["run", "--set", "t_v=-1"]) == 2
+    assert "model.t_v" in capsys.readouterr().err
+
+
+def test_a_file_in_the_way_of_out_is_an_error(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", "--out", str(blocker / "sub"), "--duration", "10"]) == 2
+    assert "not a directory" in capsys.readouterr().err
+
+
+def test_keys_lists_every_key(capsys):
+    assert main(["keys"]) == 0
+    out = capsys.readouterr().out
+    assert "`model.t_v`" in out and "`geometry.hold_x`" in out and "`run.backend`" in out
+
+
+@pytest.mark.sumo
+def test_run_json_prints_one_object_with_the_required_keys(tmp_path):
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sumo_hov.cli",
+            "run",
+            "--duration",
+            "60",
+            "--seed",
+            "3",
+            "--set",
+            "t_v=2",
+            "--json",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    result = json.loads(proc.stdout)
+    assert result["seed"] == 3 and result["t_max_s"] == 60.0
+    assert result["params"]["model"]["t_v"] == 2.0
+    for key in (
+        "t_ave_s",
+        "a_tot",
+        "d_tot",
+        "merge_rate_per_s",
+        "merges",
+        "failed_merges",
+        "collisions",
+        "mean_wait_s",
+        "entry_speed_mps",
+        "inflow_veh_per_s",
+    ):
+        assert key in result
+    assert "simulating" not in proc.stderr  # no progress bar with --json
+
+
+@pytest.mark.sumo
+def test_run_prints_a_readable_table(tmp_path, capsys):
+    assert main(["run", "--duration", "30", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "t_ave" in out and "merge rate" in out and "collisions" in out

@@ -1,0 +1,195 @@
+"""Integration tests: short SUMO runs of the whole method."""
+
+import csv
+import subprocess
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sumolib
+from conftest import SHORT, comparable
+
+from sumo_hov.config import Scenario, load_scenario
+from sumo_hov.demand import MAIN_PREFIX, expected_flow, platoon_schedule, streams
+from sumo_hov.metrics import read_trips
+from sumo_hov.runner import CONFIG, EVENTS, RESULT, TRIPINFO, prepare, run_scenario
+
+pytestmark = pytest.mark.sumo
+
+REQUIRED = (
+    "t_ave_s",
+    "a_tot",
+    "d_tot",
+    "merge_rate_per_s",
+    "merges",
+    "failed_merges",
+    "collisions",
+    "mean_wait_s",
+    "entry_speed_mps",
+    "inflow_veh_per_s",
+    "t_max_s",
+    "seed",
+    "params",
+)
+
+
+def _events(out: Path) -> list[dict]:
+    with (out / EVENTS).open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_default_run_merges_without_collisions(default_run):
+    result, _ = default_run
+    assert result["collisions"] == 0
+    assert result["merges"] >= 15
+    assert result["negative_gaps"] == 0 and result["min_gap_m"] > 0
+    assert result["speed_violations"] == 0
+    assert 0 < result["t_ave_s"] < 0.5
+    assert result["a_tot"] > 0 and result["d_tot"] > 0
+
+
+def test_result_has_every_required_key_and_records_seed_and_params(default_run):
+    result, out = default_run
+    for key in REQUIRED:
+        assert key in result
+    assert result["params"] == Scenario().with_values({"duration": SHORT}).to_dict()
+    assert (out / RESULT).exists()
+    assert load_scenario(out / "scenario.toml") == Scenario().with_values({"duration": SHORT})
+
+
+def test_every_scheduled_mainline_vehicle_is_inserted_on_time(default_run):
+    result, out = default_run
+    sched = platoon_schedule(SHORT, Scenario().demand, Scenario().model, streams(1)["mainline"])
+    assert result["inflow_veh_per_s"] * SHORT == pytest.approx(sched.times.size)
+    assert result["max_depart_delay_s"] == 0.0
+
+
+def test_undisturbed_vehicles_have_zero_delay_and_time_loss_matches_travel_time(default_run):
+    _, out = default_run
+    trips = read_trips(out / TRIPINFO, MAIN_PREFIX, 38.0)
+    assert np.mean(trips.time_loss < 1e-9) > 0.5
+    # duration - length / v_max exceeds timeLoss only by the rounding of arrival to a step
+    diff = trips.step_delay - trips.time_loss
+    assert diff.min() > -0.01 and diff.max() < 0.1 + 1e-6
+
+
+def test_merges_happen_inside_the_region_into_verified_gaps_with_the_gate_open(default_run):
+    result, out = default_run
+    merges = [e for e in _events(out) if e["event"] == "merge"]
+    assert len(merges) == result["merges"] or len(merges) == result["merges"] + 1
+    for e in merges:
+        assert 0 < float(e["x"]) < 500.0
+        assert float(e["s_a"]) >= 0 and float(e["s_b"]) >= 0
+
+
+def test_each_ramp_vehicle_is_released_before_it_merges(default_run):
+    _, out = default_run
+    seen = {}
+    for e in _events(out):
+        seen.setdefault(e["vehicle"], []).append(e["event"])
+    ramp = {v: ev for v, ev in seen.items() if v.startswith("ramp.")}
+    assert ramp
+    for events in ramp.values():
+        assert events[0] == "release"
+        assert events[1:] in ([], ["merge"], ["failed"])
+
+
+def test_output_folder_opens_in_sumo_as_a_scenario(default_run):
+    _, out = default_run
+    proc = subprocess.run(
+        [
+            sumolib.checkBinary("sumo"),
+            "-c",
+            str(out / CONFIG),
+            "--end",
+            "10",
+            "--tripinfo-output",
+            "NUL" if False else str(out / "check.xml"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_same_seed_gives_identical_metrics(tmp_path):
+    s = Scenario().with_values({"duration": 200.0, "seed": 4})
+    first = run_scenario(s, tmp_path / "a")
+    second = run_scenario(s, tmp_path / "b")
+    assert comparable(first) == comparable(second)
+
+
+def test_libsumo_and_traci_give_identical_metrics(tmp_path):
+    s = Scenario().with_values({"duration": 200.0, "seed": 2})
+    lib = run_scenario(s, tmp_path / "lib")
+    tra = run_scenario(s.with_values({"backend": "traci"}), tmp_path / "traci")
+    assert tra["backend"] == "traci"
+    assert comparable(lib) == comparable(tra)
+    assert (tmp_path / "lib" / EVENTS).read_text() == (tmp_path / "traci" / EVENTS).read_text()
+
+
+def test_doubling_the_downstream_length_leaves_every_vehicles_delay_unchanged(tmp_path):
+    """Disturbed vehicles are back at v_max before they leave: their delay is final."""
+    base = Scenario().with_values({"duration": 400.0, "seed": 3})
+    short = run_scenario(base, tmp_path / "short")
+    long = run_scenario(base.with_values({"downstream_length": 4000.0}), tmp_path / "long")
+    a = read_trips(tmp_path / "short" / TRIPINFO, MAIN_PREFIX, 38.0)
+    b = read_trips(tmp_path / "long" / TRIPINFO, MAIN_PREFIX, 38.0)
+    loss_b = dict(zip(b.ids, b.time_loss, strict=True))
+    common = [i for i in a.ids if i in loss_b]
+    assert len(common) > 100
+    loss_a = dict(zip(a.ids, a.time_loss, strict=True))
+    assert max(abs(loss_a[i] - loss_b[i]) for i in common) < 1e-3
+    assert short["merges"] == long["merges"]
+
+
+def test_a_ramp_vehicle_that_cannot_merge_is_removed_as_a_failed_merge(tmp_path):
+    s = Scenario().with_values({"duration": 200.0, "merge_min_gap": 200.0})
+    result = run_scenario(s, tmp_path)
+    assert result["merges"] == 0
+    assert result["failed_merges"] >= 2
+    assert result["collisions"] == 0
+    failed = [e for e in _events(tmp_path) if e["event"] == "failed"]
+    assert len(failed) == result["failed_merges"]
+    assert all(float(e["x"]) < 500.0 for e in failed)
+
+
+def test_finite_ramp_demand_records_the_queue(tmp_path):
+    s = Scenario().with_values({"duration": 600.0, "ramp_veh_per_h": 120.0})
+    result = run_scenario(s, tmp_path)
+    assert result["merges"] > 0
+    assert result["mean_queue_length"] is not None and result["max_queue_length"] >= 1
+    assert result["mean_queue_time_s"] >= result["mean_wait_s"] - 1e-9
+
+
+def test_background_traffic_never_enters_the_av_lane(tmp_path):
+    s = Scenario().with_values({"duration": 200.0, "background_veh_per_h": 1500.0})
+    fcd = tmp_path / "fcd.xml"
+    result = run_scenario(s, tmp_path, extra_args=["--fcd-output", str(fcd), "--device.fcd.period", "1"])
+    assert result["collisions"] == 0 and result["merges"] > 0
+    lanes = {v.get("lane") for v in ET.parse(fcd).getroot().iter("vehicle") if v.get("id").startswith("bg")}
+    assert lanes and all(not lane.endswith("_2") and not lane.endswith("_3") for lane in lanes)
+
+
+def test_plain_sumo_inflow_is_within_two_percent_of_eq_19(tmp_path):
+    """Over 5,000 s SUMO inserts the platoon demand at the mean flow of Eq. (19)."""
+    s = Scenario().with_values({"duration": 5000.0})
+    _, cfg = prepare(s, tmp_path)
+    trips = tmp_path / "all.xml"
+    subprocess.run(
+        [
+            sumolib.checkBinary("sumo"),
+            "-c",
+            str(cfg),
+            "--tripinfo-output",
+            str(trips),
+            "--tripinfo-output.write-unfinished",
+            "true",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    departs = [float(t.get("depart")) for t in ET.parse(trips).getroot().iter("tripinfo")]
+    flow = sum(d < 5000.0 for d in departs) / 5000.0
+    assert flow == pytest.approx(expected_flow(s.demand, s.model), rel=0.02)
