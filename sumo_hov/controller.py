@@ -109,9 +109,18 @@ class MergeController:
         self._next_arrival = 0
         self._v_m0 = expected_entry_speed(site.hold_x, params)
         self._d_prime = params.brake_factor * params.d_max
-        self._a: dict[str, float] = {}
-        self._v_set: dict[str, float] = {}
-        self._v_prev: dict[str, float] = {}
+        self._av_lanes = tuple(site.av_lanes)
+        self._av_offsets = np.array([site.av_lanes[lane] for lane in self._av_lanes])
+        self._ramp_lanes = tuple(site.ramp_lanes)
+        self._ramp_offsets = np.array([site.ramp_lanes[lane] for lane in self._ramp_lanes])
+        # AV-lane state, aligned with self._ids (vehicles in increasing x): acceleration
+        # state, last commanded speed, and speed SUMO reported at the previous step
+        self._ids: tuple[str, ...] = ()
+        self._index: dict[str, int] = {}
+        self._a = np.empty(0)
+        self._v_set = np.empty(0)
+        self._v_prev = np.empty(0)
+        self._ramp_state: dict[str, list[float]] = {}  # ramp vehicle -> [a, v_set, v_prev]
         self._steps = 0
         self._placed = 0
         self.attempt: Attempt | None = None
@@ -141,41 +150,43 @@ class MergeController:
             self.departed_by_type[vtype] = self.departed_by_type.get(vtype, 0) + 1
             if vtype in self._av_types:
                 self.session.take_control(vid)
-                self._a[vid] = 0.0
                 if self.attempt is not None and vid == self.attempt.vid:
                     self.attempt.head_at = t
                     self.attempt.phase = "waiting"
-        for vid in self.session.arrived():
-            self._a.pop(vid, None)
-            self._v_set.pop(vid, None)
-            self._v_prev.pop(vid, None)
+                    self._ramp_state[vid] = [0.0, np.nan, np.nan]
 
     def _read(self) -> _View:
-        snap = self.session.snapshot()
-        lane_x = self.site.lane_x
-        offsets = np.fromiter((lane_x.get(lane, np.nan) for lane in snap.lanes), float, len(snap.lanes))
-        x = snap.pos + offsets
-        av_lanes = self.site.av_lanes
-        on_av = np.fromiter((lane in av_lanes for lane in snap.lanes), bool, len(snap.lanes))
-        order = np.flatnonzero(on_av)
-        order = order[np.argsort(x[order], kind="stable")]
-        ids = [snap.ids[i] for i in order]
-        view = _View(ids, x[order], snap.speed[order])
-        m = self.attempt.vid if self.attempt is not None else None
-        if m is not None and m not in view.index:
-            try:
-                j = snap.ids.index(m)
-            except ValueError:
-                j = -1
-            if j >= 0 and snap.lanes[j] in self.site.ramp_lanes:
-                view.m = (float(x[j]), float(snap.speed[j]))
+        st = self.session.read_lanes(self._av_lanes)
+        x = st.pos + self._av_offsets[st.lane]
+        ids, v = st.ids, st.speed
+        if x.size > 1 and not np.all(x[1:] > x[:-1]):
+            order = np.argsort(x, kind="stable")
+            ids, x, v = [ids[i] for i in order], x[order], v[order]
+        ids = tuple(ids)
+        if ids != self._ids:
+            self._realign(ids)
+        view = _View(self._ids, x, v, self._index)
+        att = self.attempt
+        if att is not None and att.vid in self._ramp_state:
+            ramp = self.session.read_lanes(self._ramp_lanes)
+            if att.vid in ramp.ids:
+                j = ramp.ids.index(att.vid)
+                view.m = (float(ramp.pos[j] + self._ramp_offsets[ramp.lane[j]]), float(ramp.speed[j]))
         return view
+
+    def _realign(self, ids: tuple[str, ...]) -> None:
+        """Carry each vehicle's state over to a new AV-lane line-up (departures, merges, arrivals)."""
+        old = {vid: (a, vs, vp) for vid, a, vs, vp in zip(self._ids, self._a, self._v_set, self._v_prev, strict=True)}
+        fresh = (0.0, np.nan, np.nan)
+        rows = [old.get(vid) or self._ramp_state.get(vid) or fresh for vid in ids]
+        state = np.array(rows, dtype=float).reshape(len(ids), 3)
+        self._a, self._v_set, self._v_prev = state[:, 0].copy(), state[:, 1].copy(), state[:, 2].copy()
+        self._ids = ids
+        self._index = {vid: i for i, vid in enumerate(ids)}
 
     def _measure(self, view: _View) -> None:
         s, p = self.stats, self.p
-        v_prev = self._v_prev
-        prev = np.fromiter((v_prev.get(vid, np.nan) for vid in view.ids), float, len(view.ids))
-        acc = (view.v - prev) / self.dt
+        acc = (view.v - self._v_prev) / self.dt
         acc = acc[np.isfinite(acc)]
         s.acc_sq += float(np.sum(acc[acc > 0] ** 2)) * self.dt
         s.dec_sq += float(np.sum(acc[acc < 0] ** 2)) * self.dt
@@ -186,9 +197,9 @@ class MergeController:
             s.min_gap = min(s.min_gap, float(gaps.min()))
             s.negative_gaps += int(np.count_nonzero(gaps < 0))
         s.speed_violations += int(np.count_nonzero((view.v < -_TOL) | (view.v > p.v_max + _TOL)))
-        v_prev.update(zip(view.ids, view.v.tolist(), strict=True))
+        self._v_prev = view.v
         if view.m is not None:
-            v_prev[self.attempt.vid] = view.m[1]
+            self._ramp_state[self.attempt.vid][2] = view.m[1]
 
     # --- decisions -----------------------------------------------------------------------
     def _decide(self, t: float, view: _View) -> None:
@@ -235,7 +246,8 @@ class MergeController:
         b_id = view.ids[j - 1] if j > 0 else None
         x_a, v_a = (view.x[j], view.v[j]) if a_id else (np.inf, self.p.v_max)
         x_b, v_b = (view.x[j - 1], view.v[j - 1]) if b_id else (-np.inf, self.p.v_max)
-        d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._a.get(att.vid, 0.0), self.site.merge_length, self.p)
+        a_m = self._ramp_state[att.vid][0]
+        d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, self.site.merge_length, self.p)
         att.m_demand = d.m_demand
         if d.b_demand is not None and b_id is not None:
             self._overrides[b_id] = d.b_demand
@@ -247,6 +259,7 @@ class MergeController:
     def _merge_completed(self, t: float, view: _View) -> None:
         m = self.attempt.vid
         self.merges += 1
+        self._ramp_state.pop(m, None)
         i = view.index[m]
         if i > 0:
             self.episodes.append(Episode(m=m, b=view.ids[i - 1]))
@@ -302,13 +315,10 @@ class MergeController:
 
     # --- commands ------------------------------------------------------------------------
     def _command(self, view: _View) -> None:
-        p = self.p
-        n = len(view.ids)
-        ids = list(view.ids)
+        p, n = self.p, len(view.ids)
         x_lead = np.append(view.x[1:], np.inf) if n else view.x
         v_lead = np.append(view.v[1:], p.v_max) if n else view.v
-        a = np.fromiter((self._a[vid] for vid in ids), float, n)
-        a_des = follow_demand(x_lead, v_lead, view.x, view.v, a, p)
+        a_des = follow_demand(x_lead, v_lead, view.x, view.v, self._a, p)
         for vid, demand in self._overrides.items():
             i = view.index.get(vid)
             if i is not None:
@@ -316,31 +326,32 @@ class MergeController:
         for ep in self.episodes:
             if ep.braking:
                 a_des[view.index[ep.b]] = -self._d_prime
-        v = view.v
-        att = self.attempt
-        if view.m is not None and att.phase != "waiting":
-            v_m = view.m[1]
+        a_new = lag_step(self._a, a_des, self.dt, p.tau)
+        v_new, self._a = speed_step(view.v, a_new, self.dt, p.v_max)
+        changed = np.flatnonzero(v_new != self._v_set)
+        for i, speed in zip(changed.tolist(), v_new[changed].tolist(), strict=True):
+            self.session.set_speed(view.ids[i], speed)
+        self._v_set[changed] = v_new[changed]
+        if view.m is not None:
+            self._command_ramp(view.m[1])
+
+    def _command_ramp(self, v_m: float) -> None:
+        att, p = self.attempt, self.p
+        state = self._ramp_state[att.vid]
+        if att.phase == "waiting":
+            target = 0.0  # hold at x_g
+        else:
             m_des = approach_demand(v_m, self._v_m0, p) if att.phase == "approach" else att.m_demand
-            ids.append(att.vid)
-            a = np.append(a, self._a[att.vid])
-            a_des = np.append(a_des, m_des)
-            v = np.append(v, v_m)
-        elif view.m is not None and att.vid not in self._v_set:
-            self.session.set_speed(att.vid, 0.0)  # hold at x_g
-            self._v_set[att.vid] = 0.0
-        a_new = lag_step(a, a_des, self.dt, p.tau)
-        v_new, a_real = speed_step(v, a_new, self.dt, p.v_max)
-        for vid, speed, acc in zip(ids, v_new.tolist(), a_real.tolist(), strict=True):
-            self._a[vid] = acc
-            if self._v_set.get(vid) != speed:
-                self.session.set_speed(vid, speed)
-                self._v_set[vid] = speed
+            a_new = lag_step(state[0], m_des, self.dt, p.tau)
+            target, a_real = speed_step(v_m, a_new, self.dt, p.v_max)
+            target, state[0] = float(target), float(a_real)
+        if state[1] != target:
+            self.session.set_speed(att.vid, target)
+            state[1] = target
 
     # --- bookkeeping ---------------------------------------------------------------------
     def _forget(self, vid: str) -> None:
-        self._a.pop(vid, None)
-        self._v_set.pop(vid, None)
-        self._v_prev.pop(vid, None)
+        self._ramp_state.pop(vid, None)
 
     def _event(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
         self.events.append(
@@ -349,13 +360,13 @@ class MergeController:
 
 
 class _View:
-    """AV-lane vehicles sorted by x, and the ramp vehicle m if it is on the ramp."""
+    """AV-lane vehicles sorted by x, and the ramp vehicle m (x_m, v_m) if it is on the ramp."""
 
     __slots__ = ("ids", "x", "v", "index", "m")
 
-    def __init__(self, ids: list[str], x: np.ndarray, v: np.ndarray):
+    def __init__(self, ids: tuple[str, ...], x: np.ndarray, v: np.ndarray, index: dict[str, int]):
         self.ids = ids
         self.x = x
         self.v = v
-        self.index = {vid: i for i, vid in enumerate(ids)}
+        self.index = index
         self.m: tuple[float, float] | None = None

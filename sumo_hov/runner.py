@@ -119,23 +119,8 @@ def run_scenario(
     out = Path(out)
     started = time.perf_counter(), time.process_time()
     spec, cfg = prepare(scenario, out)
-    run = scenario.run
-    arrivals = None
-    if scenario.demand.ramp_veh_per_h > 0:
-        arrivals = ramp_arrivals(run.duration, scenario.demand.ramp_veh_per_h, streams(run.seed)["ramp"])
-    args = ["-c", str(cfg)] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + list(extra_args or [])
-    backend = "traci" if gui else run.backend
-    site = MergeSite.from_spec(spec)
-    n_steps = round(run.duration / run.step_length)
-    with Session(args, backend=backend, gui=gui) as session:
-        ctrl = MergeController(
-            session, site, scenario.model, run.step_length, run.decision_interval, ramp_arrivals=arrivals
-        )
-        for _ in range(n_steps):
-            session.step()
-            ctrl.step()
-            if on_step is not None:
-                on_step(run.step_length)
+    backend = "traci" if gui else scenario.run.backend
+    ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args)
     result = collect_metrics(scenario, out, ctrl)
     result.update(
         wall_time_s=time.perf_counter() - started[0],
@@ -148,6 +133,34 @@ def run_scenario(
     result = {k: _clean(v) for k, v in result.items()}
     write_json_atomic(out / RESULT, result)
     return result
+
+
+def simulate(
+    scenario: Scenario,
+    spec: NetworkSpec,
+    cfg: Path,
+    backend: str,
+    gui: bool = False,
+    on_step: Callable[[float], None] | None = None,
+    extra_args: list[str] | None = None,
+) -> MergeController:
+    """Run SUMO on prepared files under the controller; return the controller (its sums and events)."""
+    run = scenario.run
+    arrivals = None
+    if scenario.demand.ramp_veh_per_h > 0:
+        arrivals = ramp_arrivals(run.duration, scenario.demand.ramp_veh_per_h, streams(run.seed)["ramp"])
+    args = ["-c", str(cfg)] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + list(extra_args or [])
+    site = MergeSite.from_spec(spec)
+    with Session(args, backend=backend, gui=gui) as session:
+        ctrl = MergeController(
+            session, site, scenario.model, run.step_length, run.decision_interval, ramp_arrivals=arrivals
+        )
+        for _ in range(round(run.duration / run.step_length)):
+            session.step()
+            ctrl.step()
+            if on_step is not None:
+                on_step(run.step_length)
+    return ctrl
 
 
 def collect_metrics(scenario: Scenario, out: Path, ctrl: MergeController) -> dict[str, Any]:

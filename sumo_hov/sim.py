@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-_SUBSCRIBED = None  # filled lazily with the traci constants, to keep import side-effect free
 _labels = itertools.count()
 
 
@@ -23,11 +21,8 @@ class SumoError(RuntimeError):
 
 
 def _constants():
-    global _SUBSCRIBED
     import traci.constants as tc
 
-    if _SUBSCRIBED is None:
-        _SUBSCRIBED = (tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_SPEED)
     return tc
 
 
@@ -57,11 +52,12 @@ def sumo_version() -> str:
 
 
 @dataclass
-class Snapshot:
-    """State of the subscribed vehicles after a step, as parallel sequences."""
+class LaneState:
+    """Vehicles on a group of lanes after a step, as parallel sequences."""
 
     ids: list[str]
-    lanes: list[str]
+    lane: np.ndarray
+    """Index, into the requested lane list, of each vehicle's lane."""
     pos: np.ndarray
     """Lane position of the front bumper [m]."""
     speed: np.ndarray
@@ -90,6 +86,8 @@ class Session:
         except Exception as err:  # noqa: BLE001 - SUMO raises several unrelated types
             raise SumoError(f"start: SUMO did not start ({err}); command: {' '.join(cmd)}") from err
         self._open = True
+        vehicle = self._api.vehicle
+        self._get_pos, self._get_speed = vehicle.getLanePosition, vehicle.getSpeed
 
     # --- time -----------------------------------------------------------------------
     def step(self) -> None:
@@ -113,21 +111,39 @@ class Session:
         return self._api.vehicle.getTypeID(vid)
 
     def take_control(self, vid: str) -> None:
-        """Subscribe to a vehicle and switch off SUMO's own speed checks and lane changes."""
+        """Switch off SUMO's own speed checks and lane changes for a vehicle (and, over
+        TraCI, subscribe to its position and speed)."""
         vehicle = self._api.vehicle
-        vehicle.subscribe(vid, _SUBSCRIBED)
         vehicle.setSpeedMode(vid, 0)
         vehicle.setLaneChangeMode(vid, 0)
+        if self.backend != "libsumo":
+            vehicle.subscribe(vid, (self._tc.VAR_LANEPOSITION, self._tc.VAR_SPEED))
 
-    def snapshot(self) -> Snapshot:
-        tc = self._tc
-        results: dict[str, dict[int, Any]] = self._api.vehicle.getAllSubscriptionResults()
-        ids = list(results)
-        values = list(results.values())
-        lanes = [r[tc.VAR_LANE_ID] for r in values]
-        pos = np.fromiter((r[tc.VAR_LANEPOSITION] for r in values), float, len(values))
-        speed = np.fromiter((r[tc.VAR_SPEED] for r in values), float, len(values))
-        return Snapshot(ids, lanes, pos, speed)
+    def read_lanes(self, lanes: tuple[str, ...]) -> LaneState:
+        """Every vehicle on ``lanes``, lane by lane from upstream, with lane position and speed.
+
+        libsumo is read with direct getters (in-process, cheaper than subscriptions); TraCI
+        with the vehicle subscriptions made by :meth:`take_control` (one message per step
+        instead of one per value). Both return the same numbers in the same order.
+        """
+        get_ids = self._api.lane.getLastStepVehicleIDs
+        ids: list[str] = []
+        counts = []
+        for lane in lanes:
+            on_lane = get_ids(lane)
+            ids.extend(on_lane)
+            counts.append(len(on_lane))
+        n = len(ids)
+        lane_index = np.repeat(np.arange(len(lanes)), counts)
+        if self.backend == "libsumo":
+            pos = np.fromiter(map(self._get_pos, ids), float, n)
+            speed = np.fromiter(map(self._get_speed, ids), float, n)
+        else:
+            tc = self._tc
+            results = self._api.vehicle.getAllSubscriptionResults()
+            pos = np.fromiter((results[v][tc.VAR_LANEPOSITION] for v in ids), float, n)
+            speed = np.fromiter((results[v][tc.VAR_SPEED] for v in ids), float, n)
+        return LaneState(ids, lane_index, pos, speed)
 
     def set_speed(self, vid: str, speed: float) -> None:
         self._api.vehicle.setSpeed(vid, float(speed))
@@ -147,8 +163,9 @@ class Session:
         )
 
     def remove_vehicle(self, vid: str) -> None:
-        """Remove a vehicle now (its subscription first: libsumo would report it unknown)."""
-        self._api.vehicle.unsubscribe(vid)
+        """Remove a vehicle now (its subscription first: SUMO would report it unknown)."""
+        if self.backend != "libsumo":
+            self._api.vehicle.unsubscribe(vid)
         self._api.vehicle.remove(vid, self._tc.REMOVE_VAPORIZED)
 
     def close(self) -> None:

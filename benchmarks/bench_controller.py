@@ -1,0 +1,117 @@
+"""Controller cost against plain SUMO, side by side in one invocation.
+
+    python benchmarks/bench_controller.py [--duration 2000] [--repeat 3] [--scenario FILE]
+
+Runs, on the same generated files of the scenario (default: the embedded default):
+  (a) plain ``sumo`` with the AVs on SUMO's own ACC car-following model (no controller,
+      no ramp vehicles: the controller adds those);
+  (b) sumo-hov on libsumo;
+  (c) sumo-hov on TraCI.
+Each is a fresh child process; wall time, CPU time (child and its waited-for children)
+and peak RSS come from ``os.wait4``. Medians over ``--repeat`` runs are printed with
+microseconds per vehicle-step (vehicle-steps from SUMO's tripinfo, unfinished trips
+included) and the ratios b/a and c/b.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import sumolib
+
+from sumo_hov.config import Scenario, load_scenario
+from sumo_hov.demand import platoon_schedule, streams, write_routes
+from sumo_hov.network import NetworkSpec
+from sumo_hov.runner import ROUTES, prepare
+
+CHILD = """
+import sys
+from pathlib import Path
+from sumo_hov.config import load_scenario
+from sumo_hov.network import NetworkSpec
+from sumo_hov.runner import simulate
+scenario = load_scenario(sys.argv[1])
+simulate(scenario, NetworkSpec(scenario.geometry), Path(sys.argv[2]), sys.argv[3], extra_args=sys.argv[4:])
+"""
+
+
+def timed(cmd: list[str]) -> dict[str, float]:
+    """Run a command as a child; its wall time, CPU time and peak RSS."""
+    start = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    if status != 0:
+        raise RuntimeError(f"{cmd[0]} failed: {proc.stderr.read().decode()[-2000:]}")
+    proc.stderr.close()
+    return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime, "peak_rss_mb": usage.ru_maxrss / 1024}
+
+
+def vehicle_steps(tripinfo: Path, step: float) -> float:
+    return sum(float(t.get("duration")) for t in ET.parse(tripinfo).getroot().iter("tripinfo")) / step
+
+
+def measure(scenario: Scenario, folder: Path, repeat: int, traci: bool = True) -> dict[str, dict[str, float]]:
+    plain, hov = folder / "plain", folder / "hov"
+    spec, cfg = prepare(scenario, hov)
+    prepare(scenario, plain)
+    rng = streams(scenario.run.seed)["mainline"]
+    sched = platoon_schedule(scenario.run.duration, scenario.demand, scenario.model, rng)
+    write_routes(plain / ROUTES, scenario, NetworkSpec(scenario.geometry), sched, av_model="ACC")
+    toml = hov / "scenario.toml"
+    unfinished = ["--tripinfo-output.write-unfinished", "true"]
+    cases = {
+        "a_plain_sumo": [sumolib.checkBinary("sumo"), "-c", str(plain / "hov.sumocfg"), *unfinished],
+        "b_libsumo": [sys.executable, "-c", CHILD, str(toml), str(cfg), "libsumo", *unfinished],
+        "c_traci": [sys.executable, "-c", CHILD, str(toml), str(cfg), "traci", *unfinished],
+    }
+    if not traci:
+        del cases["c_traci"]
+    out = {}
+    for name, cmd in cases.items():
+        runs = [timed(cmd) for _ in range(repeat)]
+        row = {key: statistics.median(r[key] for r in runs) for key in runs[0]}
+        trip_dir = plain if name.startswith("a") else hov
+        steps = vehicle_steps(trip_dir / "tripinfo.xml", scenario.run.step_length)
+        row["us_per_vehicle_step"] = 1e6 * row["wall_s"] / steps
+        out[name] = row
+        print(
+            f"{name:14s} wall {row['wall_s']:7.2f} s  cpu {row['cpu_s']:7.2f} s  "
+            f"peak RSS {row['peak_rss_mb']:7.1f} MB  {row['us_per_vehicle_step']:6.2f} us/vehicle-step",
+            flush=True,
+        )
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", help="scenario TOML (default: the embedded default)")
+    parser.add_argument("--duration", type=float, default=2000.0, help="simulated seconds")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per case (median)")
+    parser.add_argument("--skip-traci", action="store_true", help="leave out case (c)")
+    parser.add_argument("--json", help="also write the figures to this JSON file")
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario) if args.scenario else Scenario()
+    scenario = scenario.with_values({"duration": args.duration})
+    print(f"duration {args.duration:g} s, step {scenario.run.step_length} s, median of {args.repeat}")
+    with tempfile.TemporaryDirectory() as tmp:
+        res = measure(scenario, Path(tmp), args.repeat, traci=not args.skip_traci)
+    a, b = res["a_plain_sumo"], res["b_libsumo"]
+    print(f"b/a (libsumo / plain sumo) = {b['wall_s'] / a['wall_s']:.2f}")
+    if "c_traci" in res:
+        print(f"c/b (traci / libsumo)      = {res['c_traci']['wall_s'] / b['wall_s']:.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"duration_s": args.duration, "repeat": args.repeat, **res}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
