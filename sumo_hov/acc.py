@@ -40,14 +40,21 @@ def lag_step(a, a_des, dt: float, tau: float):
     return a_des + (a - a_des) * decay
 
 
+SPEED_SNAP = 1e-9
+"""[m/s] A new speed within this of v_max is v_max (docs/MODEL.md, decision 18)."""
+
+
 def speed_step(v, a, dt: float, v_max: float):
     """Advance speeds by one step with acceleration ``a`` under Eq. (3b), 0 <= v <= v_max.
 
     Returns ``(v_new, a_realised)``; where a limit of Eq. (3b) binds, the realised
     acceleration ``(v_new - v) / dt`` is smaller than ``a`` and becomes the vehicle's
-    acceleration state (the car cannot accelerate while pinned at v_max).
+    acceleration state (the car cannot accelerate while pinned at v_max). A speed within
+    ``SPEED_SNAP`` of v_max is set to v_max, so that a platoon at equilibrium is an exact
+    fixed point despite the rounding noise of SUMO's position arithmetic.
     """
     v_new = np.clip(v + a * dt, 0.0, v_max)
+    v_new = np.where(v_max - v_new < SPEED_SNAP, v_max, v_new)
     return v_new, (v_new - v) / dt
 
 

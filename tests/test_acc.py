@@ -92,3 +92,9 @@ def test_largest_deceleration_after_a_ten_metre_per_second_step_is_five():
 def test_appendix_a_rejects_underdamped_parameters():
     with pytest.raises(ValueError, match="real"):
         appendix_a_constants(ModelParams(alpha=2.0, k=0.0, h=1.0))
+
+
+def test_a_speed_within_rounding_noise_of_v_max_snaps_to_v_max():
+    v_new, a_real = speed_step(np.array([38.0, 38.0]), np.array([-3.6e-14, -1e-3]), 0.1, 38.0)
+    assert v_new[0] == 38.0 and a_real[0] == 0.0
+    assert v_new[1] < 38.0
