@@ -84,6 +84,10 @@ class Accumulators:
 
 
 _TOL = 1e-9
+SETTLE_DEMAND = 1e-8
+"""[m/s^2] Largest negative demand of a vehicle that may settle: far above the noise of
+SUMO's positions (~1e-13 m x alpha/h), far below the 5e-8 at which a demand could move
+a speed by SPEED_SNAP in one step."""
 
 
 class MergeController:
@@ -98,6 +102,7 @@ class MergeController:
         decision_interval: float,
         av_types: tuple[str, ...] = ("av", "ramp_av"),
         ramp_arrivals: np.ndarray | None = None,
+        skip_settled: bool = True,
     ):
         self.session = session
         self.site = site
@@ -111,8 +116,6 @@ class MergeController:
         self._d_prime = params.brake_factor * params.d_max
         self._av_lanes = tuple(site.av_lanes)
         self._av_offsets = np.array([site.av_lanes[lane] for lane in self._av_lanes])
-        self._ramp_lanes = tuple(site.ramp_lanes)
-        self._ramp_offsets = np.array([site.ramp_lanes[lane] for lane in self._ramp_lanes])
         # AV-lane state, aligned with self._ids (vehicles in increasing x): acceleration
         # state, last commanded speed, and speed SUMO reported at the previous step
         self._ids: tuple[str, ...] = ()
@@ -121,6 +124,11 @@ class MergeController:
         self._v_set = np.empty(0)
         self._v_prev = np.empty(0)
         self._ramp_state: dict[str, list[float]] = {}  # ramp vehicle -> [a, v_set, v_prev]
+        # vehicles at the front of the lane, past the merge region, that cruise at v_max at
+        # equilibrium or more behind a leader that does too: their update is exactly a
+        # no-op from then on (docs/PERFORMANCE.md), so they need not be read or computed
+        self._settled: set[str] = set()
+        self._skip_settled = skip_settled
         self._steps = 0
         self._placed = 0
         self.attempt: Attempt | None = None
@@ -154,9 +162,11 @@ class MergeController:
                     self.attempt.head_at = t
                     self.attempt.phase = "waiting"
                     self._ramp_state[vid] = [0.0, np.nan, np.nan]
+        for vid in self.session.arrived():
+            self._settled.discard(vid)
 
     def _read(self) -> _View:
-        st = self.session.read_lanes(self._av_lanes)
+        st = self.session.read_lanes(self._av_lanes, self._settled if self._skip_settled else ())
         x = st.pos + self._av_offsets[st.lane]
         ids, v = st.ids, st.speed
         if x.size > 1 and not np.all(x[1:] > x[:-1]):
@@ -166,12 +176,15 @@ class MergeController:
         if ids != self._ids:
             self._realign(ids)
         view = _View(self._ids, x, v, self._index)
+        settled = self._settled
+        while view.n_settled < len(ids) and ids[-1 - view.n_settled] in settled:
+            view.n_settled += 1
         att = self.attempt
         if att is not None and att.vid in self._ramp_state:
-            ramp = self.session.read_lanes(self._ramp_lanes)
-            if att.vid in ramp.ids:
-                j = ramp.ids.index(att.vid)
-                view.m = (float(ramp.pos[j] + self._ramp_offsets[ramp.lane[j]]), float(ramp.speed[j]))
+            lane, pos, speed = self.session.vehicle_state(att.vid)
+            offset = self.site.ramp_lanes.get(lane)
+            if offset is not None:
+                view.m = (pos + offset, speed)
         return view
 
     def _realign(self, ids: tuple[str, ...]) -> None:
@@ -192,8 +205,8 @@ class MergeController:
         s.dec_sq += float(np.sum(acc[acc < 0] ** 2)) * self.dt
         if acc.size:
             s.max_decel = max(s.max_decel, float(-acc.min()))
-        if view.x.size > 1:
-            gaps = np.diff(view.x) - p.vehicle_length
+        if view.x.size - view.n_settled > 0 and view.x.size > 1:
+            gaps = np.diff(view.x)[: view.x.size - view.n_settled] - p.vehicle_length
             s.min_gap = min(s.min_gap, float(gaps.min()))
             s.negative_gaps += int(np.count_nonzero(gaps < 0))
         s.speed_violations += int(np.count_nonzero((view.v < -_TOL) | (view.v > p.v_max + _TOL)))
@@ -269,7 +282,7 @@ class MergeController:
         kept = []
         for ep in self.episodes:
             i, j = view.index.get(ep.m), view.index.get(ep.b)
-            if i is None or j is None or j != i - 1:
+            if i is None or j is None or j != i - 1 or ep.b in self._settled:
                 if ep.braking:
                     self._event(t, "appendix_a_end", ep.b, m=ep.m, reason="pair broken")
                 continue
@@ -326,14 +339,33 @@ class MergeController:
         for ep in self.episodes:
             if ep.braking:
                 a_des[view.index[ep.b]] = -self._d_prime
-        a_new = lag_step(self._a, a_des, self.dt, p.tau)
+        a_before = self._a
+        a_new = lag_step(a_before, a_des, self.dt, p.tau)
         v_new, self._a = speed_step(view.v, a_new, self.dt, p.v_max)
+        self._settle(view, a_before, a_des, v_new)
         changed = np.flatnonzero(v_new != self._v_set)
         for i, speed in zip(changed.tolist(), v_new[changed].tolist(), strict=True):
             self.session.set_speed(view.ids[i], speed)
         self._v_set[changed] = v_new[changed]
         if view.m is not None:
             self._command_ramp(view.m[1])
+
+    def _settle(self, view: _View, a_before: np.ndarray, a_des: np.ndarray, v_new: np.ndarray) -> None:
+        """Extend the settled run at the front of the lane by the vehicles just behind it that
+        cruise at v_max with no acceleration and a demand of at least -SETTLE_DEMAND."""
+        v_max, a_real = self.p.v_max, self._a
+        i = len(view.ids) - view.n_settled - 1
+        while (
+            i >= 0
+            and view.x[i] > self.site.merge_length
+            and view.v[i] == v_max
+            and v_new[i] == v_max
+            and a_before[i] == 0.0
+            and a_real[i] == 0.0
+            and a_des[i] >= -SETTLE_DEMAND
+        ):
+            self._settled.add(view.ids[i])
+            i -= 1
 
     def _command_ramp(self, v_m: float) -> None:
         att, p = self.attempt, self.p
@@ -362,7 +394,7 @@ class MergeController:
 class _View:
     """AV-lane vehicles sorted by x, and the ramp vehicle m (x_m, v_m) if it is on the ramp."""
 
-    __slots__ = ("ids", "x", "v", "index", "m")
+    __slots__ = ("ids", "x", "v", "index", "m", "n_settled")
 
     def __init__(self, ids: tuple[str, ...], x: np.ndarray, v: np.ndarray, index: dict[str, int]):
         self.ids = ids
@@ -370,3 +402,5 @@ class _View:
         self.v = v
         self.index = index
         self.m: tuple[float, float] | None = None
+        self.n_settled = 0
+        """How many vehicles at the end of ``ids`` are settled."""

@@ -51,15 +51,17 @@ def release_pair(x, v, hold_x: float, p: ModelParams) -> int | None:
     """
     x = np.asarray(x, dtype=float)
     v = np.asarray(v, dtype=float)
-    if x.size < 2:
+    n_b = int(np.searchsorted(x, 0.0))  # Eq. (8): only pairs whose b has x_b < 0
+    if n_b == 0 or x.size < 2:
         return None
-    x_b, v_b, x_a, v_a = x[:-1], v[:-1], x[1:], v[1:]
+    n_b = min(n_b, x.size - 1)
+    x_b, v_b, x_a, v_a = x[:n_b], v[:n_b], x[1 : n_b + 1], v[1 : n_b + 1]
     t_m = hold_time(hold_x, p)
     v_m0 = p.a_max * t_m
     with np.errstate(divide="ignore", invalid="ignore"):
         t_a = np.where(v_a > 0, -x_a / v_a, np.inf)
         t_b = np.where(v_b > 0, -x_b / v_b, np.inf)
-        ok = (x_b < 0) & (x_a >= x_b + 2.0 * (p.h * v_b + p.D))  # Eqs. (8), (9)
+        ok = x_a >= x_b + 2.0 * (p.h * v_b + p.D)  # Eq. (9)
         ok &= (t_a < t_m) & (t_m < t_b)
         ok &= t_m > t_a + p.D / v_a + (p.h + p.t_v) * v_m0 / v_a - p.t_v  # Eq. (11a)
         ok &= t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b  # Eq. (11b)

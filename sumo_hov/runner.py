@@ -143,8 +143,13 @@ def simulate(
     gui: bool = False,
     on_step: Callable[[float], None] | None = None,
     extra_args: list[str] | None = None,
+    skip_settled: bool = True,
 ) -> MergeController:
-    """Run SUMO on prepared files under the controller; return the controller (its sums and events)."""
+    """Run SUMO on prepared files under the controller; return the controller (its sums and events).
+
+    ``skip_settled=False`` reads and computes every AV every step (for tests: the results
+    must be bit-identical to the default).
+    """
     run = scenario.run
     arrivals = None
     if scenario.demand.ramp_veh_per_h > 0:
@@ -153,7 +158,13 @@ def simulate(
     site = MergeSite.from_spec(spec)
     with Session(args, backend=backend, gui=gui) as session:
         ctrl = MergeController(
-            session, site, scenario.model, run.step_length, run.decision_interval, ramp_arrivals=arrivals
+            session,
+            site,
+            scenario.model,
+            run.step_length,
+            run.decision_interval,
+            ramp_arrivals=arrivals,
+            skip_settled=skip_settled,
         )
         for _ in range(round(run.duration / run.step_length)):
             session.step()

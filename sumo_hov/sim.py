@@ -9,6 +9,7 @@ expose the same API, so one code path serves both; the backend is an explicit ar
 from __future__ import annotations
 
 import itertools
+from collections.abc import Container
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,7 +88,10 @@ class Session:
             raise SumoError(f"start: SUMO did not start ({err}); command: {' '.join(cmd)}") from err
         self._open = True
         vehicle = self._api.vehicle
-        self._get_pos, self._get_speed = vehicle.getLanePosition, vehicle.getSpeed
+        # libsumo's Python wrappers add a call layer per value; use the compiled functions
+        raw = getattr(module, "_libsumo", None) if backend == "libsumo" else None
+        self._get_pos = getattr(raw, "vehicle_getLanePosition", vehicle.getLanePosition)
+        self._get_speed = getattr(raw, "vehicle_getSpeed", vehicle.getSpeed)
 
     # --- time -----------------------------------------------------------------------
     def step(self) -> None:
@@ -119,12 +123,14 @@ class Session:
         if self.backend != "libsumo":
             vehicle.subscribe(vid, (self._tc.VAR_LANEPOSITION, self._tc.VAR_SPEED))
 
-    def read_lanes(self, lanes: tuple[str, ...]) -> LaneState:
+    def read_lanes(self, lanes: tuple[str, ...], skip_front: Container[str] = ()) -> LaneState:
         """Every vehicle on ``lanes``, lane by lane from upstream, with lane position and speed.
 
-        libsumo is read with direct getters (in-process, cheaper than subscriptions); TraCI
-        with the vehicle subscriptions made by :meth:`take_control` (one message per step
-        instead of one per value). Both return the same numbers in the same order.
+        Vehicles at the very front of the last lanes that are in ``skip_front`` are left
+        out, all but the hindmost of them. libsumo is read with direct getters (in-process,
+        cheaper than subscriptions); TraCI with the vehicle subscriptions made by
+        :meth:`take_control` (one message per step instead of one per value). Both return
+        the same numbers in the same order.
         """
         get_ids = self._api.lane.getLastStepVehicleIDs
         ids: list[str] = []
@@ -134,6 +140,19 @@ class Session:
             ids.extend(on_lane)
             counts.append(len(on_lane))
         n = len(ids)
+        if skip_front:
+            k = 0
+            while k < n and ids[n - 1 - k] in skip_front:
+                k += 1
+            drop = max(k - 1, 0)
+            n -= drop
+            del ids[n:]
+            j = len(counts) - 1
+            while drop:
+                cut = min(counts[j], drop)
+                counts[j] -= cut
+                drop -= cut
+                j -= 1
         lane_index = np.repeat(np.arange(len(lanes)), counts)
         if self.backend == "libsumo":
             pos = np.fromiter(map(self._get_pos, ids), float, n)
@@ -144,6 +163,11 @@ class Session:
             pos = np.fromiter((results[v][tc.VAR_LANEPOSITION] for v in ids), float, n)
             speed = np.fromiter((results[v][tc.VAR_SPEED] for v in ids), float, n)
         return LaneState(ids, lane_index, pos, speed)
+
+    def vehicle_state(self, vid: str) -> tuple[str, float, float]:
+        """Lane ID, lane position and speed of one vehicle."""
+        vehicle = self._api.vehicle
+        return vehicle.getLaneID(vid), self._get_pos(vid), self._get_speed(vid)
 
     def set_speed(self, vid: str, speed: float) -> None:
         self._api.vehicle.setSpeed(vid, float(speed))

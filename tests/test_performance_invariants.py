@@ -1,0 +1,59 @@
+"""Optimisations must not change results: settled vehicles, and a golden regression."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from sumo_hov.config import Scenario
+from sumo_hov.runner import collect_metrics, prepare, run_scenario, simulate
+
+pytestmark = pytest.mark.sumo
+
+GOLDEN = Path(__file__).with_name("golden_default_seed11_300s.json")
+GOLDEN_KEYS = (
+    "t_ave_s",
+    "a_tot",
+    "d_tot",
+    "merges",
+    "failed_merges",
+    "collisions",
+    "mean_wait_s",
+    "entry_speed_mps",
+    "inflow_veh_per_s",
+    "min_gap_m",
+    "max_decel_mps2",
+    "appendix_a_brakings",
+)
+
+
+def test_skipping_settled_vehicles_gives_bit_identical_results(tmp_path):
+    s = Scenario().with_values({"duration": 400.0, "seed": 5, "t_v": 0.0})
+    spec, cfg = prepare(s, tmp_path / "a")
+    fast = simulate(s, spec, cfg, "libsumo", skip_settled=True)
+    fast_metrics = collect_metrics(s, tmp_path / "a", fast)
+    spec, cfg = prepare(s, tmp_path / "b")
+    full = simulate(s, spec, cfg, "libsumo", skip_settled=False)
+    full_metrics = collect_metrics(s, tmp_path / "b", full)
+    assert fast_metrics == full_metrics
+    assert fast.events == full.events
+    assert fast._settled, "some vehicles should have settled downstream"
+
+
+def golden_metrics(out: Path) -> dict:
+    result = run_scenario(Scenario().with_values({"duration": 300.0, "seed": 11}), out)
+    return {k: result[k] for k in GOLDEN_KEYS}
+
+
+def test_default_scenario_matches_the_golden_regression(tmp_path):
+    """Bit-identical metrics for a fixed seed. After a deliberate model change (never for a
+    speed-up), regenerate with ``python tests/test_performance_invariants.py`` and say why in
+    the commit."""
+    assert golden_metrics(tmp_path) == json.loads(GOLDEN.read_text())
+
+
+if __name__ == "__main__":
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        GOLDEN.write_text(json.dumps(golden_metrics(Path(tmp)), indent=2) + "\n")
