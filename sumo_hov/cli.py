@@ -110,6 +110,92 @@ def cmd_networks(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scenarios_dir() -> Path:
+    """The scenarios/ folder of the source checkout (sweep files reference it)."""
+    folder = Path(__file__).resolve().parents[1] / "scenarios"
+    if not folder.is_dir():
+        raise ConfigError(f"{folder}: not found; reproduce needs the scenarios/ folder of a source checkout")
+    return folder
+
+
+def _sweep_and_plot(sweep, out: Path, args: argparse.Namespace) -> int:
+    from sumo_hov.batch import run_sweep
+    from sumo_hov.plots import plot_sweep_folder
+
+    _check_out(out)
+    if getattr(args, "dask", None) and getattr(args, "dask_local", False):
+        raise ConfigError("--dask and --dask-local exclude each other")
+    counts = run_sweep(
+        sweep, out, jobs=args.jobs, dask=args.dask, dask_local=args.dask_local, keep_files=args.keep_files,
+        retry_failed=args.retry_failed, csv=args.csv, progress=sys.stderr.isatty(),
+    )  # fmt: skip
+    print(f"{sweep.name}: {counts['runs']} runs in {out} ({counts['ran']} run now, {counts['kept']} kept, "
+          f"{counts['failed']} failed)")  # fmt: skip
+    if getattr(args, "plot", True):
+        for path in plot_sweep_folder(out):
+            print(path)
+    return 0 if counts["failed"] == 0 else EXIT_FAILURE
+
+
+def _apply_sweep_overrides(sweep, args: argparse.Namespace):
+    import dataclasses
+
+    if args.seeds is not None:
+        if args.seeds < 1:
+            raise ConfigError(f"--seeds {args.seeds}: must be >= 1")
+        sweep = dataclasses.replace(sweep, seeds=args.seeds)
+    return sweep
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from sumo_hov.batch import load_sweep
+
+    sweep = _apply_sweep_overrides(load_sweep(args.sweep), args)
+    out = Path(args.out) if args.out else Path("sweeps") / sweep.name
+    args.plot = False
+    return _sweep_and_plot(sweep, out, args)
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from sumo_hov.plots import plot_sweep_folder
+
+    folder = Path(args.folder)
+    if not (folder / "summary.parquet").exists():
+        raise ConfigError(f"{folder}: no summary.parquet here (run sumo-hov sweep first)")
+    for path in plot_sweep_folder(folder):
+        print(path)
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from sumo_hov.batch import load_sweep
+
+    names = ["fig3", "fig4", "fig5"] if args.figure == "all" else [args.figure]
+    status = 0
+    for name in names:
+        sweep = load_sweep(_scenarios_dir() / f"{name}.toml")
+        if args.quick:
+            sweep = sweep.with_quick()
+        sweep = _apply_sweep_overrides(sweep, args)
+        base = Path(args.out) if args.out else Path("sweeps")
+        out = base / (f"{name}-quick" if args.quick else name)
+        args.plot = True
+        status = max(status, _sweep_and_plot(sweep, out, args))
+    return status
+
+
+def _add_sweep_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seeds", type=int, help="replicates per point (overrides the file)")
+    parser.add_argument("--jobs", type=int, help="parallel runs (default: all cores)")
+    parser.add_argument("--out", help="output folder")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--dask", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
+    where.add_argument("--dask-local", action="store_true", help="start a local Dask cluster")
+    parser.add_argument("--csv", action="store_true", help="also write the tables as CSV")
+    parser.add_argument("--keep-files", action="store_true", help="keep tripinfo and route files of every run")
+    parser.add_argument("--retry-failed", action="store_true", help="run failed runs again")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sumo-hov", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -123,6 +209,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default: runs/run-<time>-seed<N>)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
     run.set_defaults(func=cmd_run)
+    sweep = sub.add_parser("sweep", help="run a grid of scenarios x seeds (restartable)")
+    sweep.add_argument("sweep", help="sweep TOML (see scenarios/fig3.toml)")
+    _add_sweep_options(sweep)
+    sweep.set_defaults(func=cmd_sweep)
+    plot = sub.add_parser("plot", help="draw the paper's figures from a sweep folder")
+    plot.add_argument("folder")
+    plot.set_defaults(func=cmd_plot)
+    rep = sub.add_parser("reproduce", help="sweep and plot the paper's Figs. 3-5")
+    rep.add_argument("figure", choices=("fig3", "fig4", "fig5", "all"))
+    rep.add_argument("--quick", action="store_true", help="a few seeds, short runs (minutes)")
+    _add_sweep_options(rep)
+    rep.set_defaults(func=cmd_reproduce)
     keys = sub.add_parser("keys", help="list every scenario key with unit, range and meaning")
     keys.set_defaults(func=cmd_keys)
     nets = sub.add_parser("networks", help="regenerate the shipped networks")

@@ -36,7 +36,12 @@ def test_shipped_default_scenario_file_equals_the_embedded_default():
     assert load_scenario(ROOT / "scenarios" / "default.toml") == Scenario()
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.name)
+SWEEPS = {"fig3.toml", "fig4.toml", "fig5.toml"}
+
+
+@pytest.mark.parametrize(
+    "path", sorted(p for p in (ROOT / "scenarios").glob("*.toml") if p.name not in SWEEPS), ids=lambda p: p.name
+)
 def test_every_shipped_scenario_loads(path):
     load_scenario(path)
 

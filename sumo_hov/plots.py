@@ -1,0 +1,98 @@
+"""The paper's figures from a sweep's summary table, with 95% confidence intervals over seeds.
+
+- Fig. 3 (x = T_v): (a) t_ave, (b) a_tot (blue) and d_tot (red), (c) merge rate.
+- Figs. 4 and 5 (x = v_max, one series per T_v: 0 blue, 2.5 red): (a) t_ave,
+  (b) a_tot (solid) and d_tot (dashed).
+- Any other sweep: the same panels against its first grid key, one series per value of
+  its second grid key.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+LABELS = {
+    "t_v": "$T_v$ [s]",
+    "v_max": "$v_{max}$ [m/s]",
+    "t_ave_s": "$t_{ave}$ [s]",
+    "a_tot": "$a_{tot}$, $d_{tot}$ [m/s$^2$]",
+    "merge_rate_per_s": "merge rate [1/s]",
+    "mean_wait_s": "head-of-queue wait [s]",
+}
+SERIES_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown")
+
+
+def _errorbar(ax, frame: pd.DataFrame, x: str, metric: str, **style) -> None:
+    frame = frame.sort_values(x)
+    ax.errorbar(frame[x], frame[metric], yerr=frame[f"{metric}_ci95"].fillna(0.0), capsize=3, marker="o", **style)
+
+
+def _series(summary: pd.DataFrame, key: str | None):
+    if key is None:
+        yield None, summary
+        return
+    yield from summary.groupby(key, sort=True)
+
+
+def plot_summary(
+    summary: pd.DataFrame, grid_keys: list[str], folder: Path, figure: str = "", note: str = ""
+) -> list[Path]:
+    """Draw the figure of a sweep into ``folder`` as PNG and SVG; return the files."""
+    x = "t_v" if figure == "fig3" else "v_max" if figure in ("fig4", "fig5") else grid_keys[0]
+    others = [k for k in grid_keys if k != x]
+    series = others[0] if others else None
+    panels = [("t_ave_s",), ("a_tot", "d_tot")]
+    if x == "t_v" or figure not in ("fig4", "fig5"):
+        panels.append(("merge_rate_per_s",))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.0), squeeze=False)
+    for ax, metrics, letter in zip(axes[0], panels, "abc", strict=False):
+        for i, (value, group) in enumerate(_series(summary, series)):
+            colour = SERIES_COLOURS[i % len(SERIES_COLOURS)]
+            for metric in metrics:
+                if len(metrics) == 2 and series is None:
+                    colour = "tab:blue" if metric == "a_tot" else "tab:red"
+                label = metric.replace("_s", "").replace("_per", "")
+                if series is not None:
+                    label = f"{label}, {series} = {value:g}"
+                linestyle = "--" if metric == "d_tot" and series is not None else "-"
+                _errorbar(ax, group, x, metric, color=colour, linestyle=linestyle, label=label)
+        ax.set_xlabel(LABELS.get(x, x))
+        ax.set_ylabel(LABELS.get(metrics[0], metrics[0]))
+        ax.set_title(f"({letter})")
+        ax.grid(alpha=0.3)
+        if len(metrics) > 1 or series is not None:
+            ax.legend(fontsize=7)
+    title = {"fig3": "Fig. 3", "fig4": "Fig. 4", "fig5": "Fig. 5"}.get(figure, "sweep")
+    fig.suptitle(f"{title} — mean and 95% CI over seeds{note}", fontsize=10)
+    fig.tight_layout()
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = figure or "sweep"
+    paths = [folder / f"{stem}.png", folder / f"{stem}.svg"]
+    for path in paths:
+        fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return paths
+
+
+def plot_sweep_folder(folder: Path) -> list[Path]:
+    """Draw the figure of the sweep results in ``folder`` (written by ``sumo-hov sweep``)."""
+    from sumo_hov.batch import RESULTS, SUMMARY, SWEEP_COPY
+
+    folder = Path(folder)
+    summary = pd.read_parquet(folder / SUMMARY)
+    results = pd.read_parquet(folder / RESULTS)
+    import tomllib
+
+    sweep = tomllib.loads((folder / SWEEP_COPY).read_text(encoding="utf-8"))
+    grid_keys = list(sweep.get("grid", {}))
+    done = results[results["status"] == "done"]
+    seeds = int(summary["n"].max()) if len(summary) else 0
+    t_max = sorted(done["duration"].unique().tolist()) if len(done) else []
+    note = f"; {seeds} seeds x T_max {', '.join(f'{t:g}' for t in t_max)} s"
+    return plot_summary(summary, grid_keys, folder / "figures", sweep.get("figure", ""), note)
