@@ -130,7 +130,10 @@ def _check_grid(grid: Any, where: str) -> dict[str, list[Any]]:
     if not isinstance(grid, dict) or not grid:
         raise ConfigError(f"{where}: [grid] must be a table with at least one key")
     for key, values in grid.items():
-        resolve_key(key)
+        try:
+            resolve_key(key)
+        except ConfigError as err:
+            raise ConfigError(f"{where}: grid.{err}") from None
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{where}: grid.{key}: expected a non-empty list of values")
     return grid

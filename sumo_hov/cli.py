@@ -12,6 +12,8 @@ from sumo_hov.config import ConfigError, Scenario, key_docs, load_scenario, pars
 
 EXIT_USAGE = 2
 EXIT_FAILURE = 1
+EXIT_INVARIANTS = 3
+"""``run --strict``: the run finished but broke a safety invariant."""
 
 TABLE = (
     ("t_ave_s", "t_ave, mean delay of mainline vehicles", "s", ".4f"),
@@ -29,6 +31,7 @@ TABLE = (
     ("min_gap_m", "smallest AV-lane gap", "m", ".2f"),
     ("max_decel_mps2", "largest AV-lane deceleration", "m/s^2", ".2f"),
     ("appendix_a_brakings", "Appendix A brakings", "", "d"),
+    ("invariant_violations", "safety invariant violations", "", "d"),
     ("wall_time_s", "wall time", "s", ".1f"),
 )
 
@@ -55,16 +58,19 @@ def _scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def _check_out(path: Path) -> None:
-    """Fail early (and write nothing) if ``path`` cannot become an output folder."""
+    """Fail early if ``path`` cannot become an output folder (trying it, as root ignores modes)."""
     probe = path
     while not probe.exists():
         probe = probe.parent
     if not probe.is_dir():
         raise ConfigError(f"--out {path}: {probe} is not a directory")
-    import os
-
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise ConfigError(f"--out {path}: {probe} is not writable")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        test = path / ".sumo-hov-write-test"
+        test.write_text("")
+        test.unlink()
+    except OSError as err:
+        raise ConfigError(f"--out {path}: cannot write there ({err.strerror or err})") from None
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -94,6 +100,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
         print(format_table(result))
         print(f"output: {out}")
+    if args.strict and result["invariant_violations"]:
+        print(f"sumo-hov: {result['invariant_violations']} safety invariant violation(s), see {out}", file=sys.stderr)
+        return EXIT_INVARIANTS
     return 0
 
 
@@ -208,6 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (uses TraCI)")
     run.add_argument("--out", help="output folder (default: runs/run-<time>-seed<N>)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    run.add_argument("--strict", action="store_true", help="exit with code 3 if a safety invariant was violated")
     run.set_defaults(func=cmd_run)
     sweep = sub.add_parser("sweep", help="run a grid of scenarios x seeds (restartable)")
     sweep.add_argument("sweep", help="sweep TOML (see scenarios/fig3.toml)")
@@ -240,8 +250,11 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"sumo-hov: error: {err}", file=sys.stderr)
         return EXIT_USAGE
-    except (SumoError, NetconvertError) as err:
-        print(f"sumo-hov: SUMO failed: {err}", file=sys.stderr)
+    except NetconvertError as err:
+        print(f"sumo-hov: network stage failed: {err}", file=sys.stderr)
+        return EXIT_FAILURE
+    except SumoError as err:
+        print(f"sumo-hov: simulation stage failed: {err}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print("sumo-hov: interrupted", file=sys.stderr)

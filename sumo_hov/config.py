@@ -184,6 +184,17 @@ class Scenario:
     demand: Demand = field(default_factory=Demand)
     run: RunSettings = field(default_factory=RunSettings)
 
+    def __post_init__(self) -> None:
+        m, g = self.model, self.geometry
+        # the release rule (Eqs. 8-11) must see b where T_b exceeds T_m + D/v + h + T_v
+        t_m = math.sqrt(-2.0 * g.hold_x / m.a_max)
+        needed = m.v_max * (t_m + m.h + m.t_v) + m.D
+        if g.upstream_length < needed:
+            raise ConfigError(
+                f"geometry.upstream_length: {g.upstream_length:g} m is too short for the release rule at "
+                f"v_max {m.v_max:g} m/s, T_v {m.t_v:g} s (must be >= {math.ceil(needed)} m)"
+            )
+
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The resolved scenario as nested plain data (for JSON and TOML provenance)."""
         return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
@@ -247,6 +258,8 @@ def scenario_from_mapping(data: dict[str, Any]) -> Scenario:
                 raise ConfigError(f"{key}: expected a table [{key}], got {value!r}")
             for name, item in value.items():
                 section, resolved = resolve_key(f"{key}.{name}")
+                if resolved in tables[section]:
+                    raise ConfigError(f"{section}.{resolved}: given twice")
                 tables[section][resolved] = item
         elif isinstance(value, dict):
             raise ConfigError(f"[{key}]: unknown table (known: {', '.join(SECTIONS)})")
@@ -263,6 +276,8 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
+        if not data:
+            raise ConfigError("the file defines no keys (run without a file for the defaults)")
         return scenario_from_mapping(data)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: invalid TOML: {err}") from None

@@ -267,7 +267,10 @@ class MergeController:
         if d.merge:
             self.session.change_lane(att.vid, self.site.target_lane_index, self.dt)
             att.phase = "merging"
-            self._event(t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule=d.rule, s_a=d.s_a, s_b=d.s_b)
+            spacing = float(x_a - x_b)
+            self._event(
+                t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule=d.rule, s_a=d.s_a, s_b=d.s_b, spacing=spacing
+            )
 
     def _merge_completed(self, t: float, view: _View) -> None:
         m = self.attempt.vid

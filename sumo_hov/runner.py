@@ -33,7 +33,7 @@ from sumo_hov.demand import (
 )
 from sumo_hov.metrics import count_collisions, mean_or_nan, normalised_rms, read_trips
 from sumo_hov.network import NET_FILE, NetworkSpec, build_network
-from sumo_hov.sim import Session, sumo_version
+from sumo_hov.sim import Session, SumoError, sumo_version
 from sumo_hov.site import MergeSite
 
 ROUTES = "hov.rou.xml"
@@ -42,6 +42,23 @@ TRIPINFO = "tripinfo.xml"
 COLLISIONS = "collisions.xml"
 RESULT = "result.json"
 EVENTS = "events.csv"
+INCOMPLETE = "INCOMPLETE"
+"""Marker file present in a run folder from the start of a run until result.json is written."""
+
+
+class IncompleteRunError(RuntimeError):
+    """A run folder was asked for its result but holds no complete run."""
+
+
+def load_result(folder: Path) -> dict[str, Any]:
+    """The result of a finished run folder; refuses folders of failed or unfinished runs."""
+    folder = Path(folder)
+    marker = folder / INCOMPLETE
+    if marker.exists():
+        raise IncompleteRunError(f"{folder}: incomplete run ({marker.read_text(encoding='utf-8').strip()})")
+    if not (folder / RESULT).exists():
+        raise IncompleteRunError(f"{folder}: no {RESULT}: not a finished run")
+    return json.loads((folder / RESULT).read_text(encoding="utf-8"))
 
 
 def sumo_options(scenario: Scenario) -> dict[str, str]:
@@ -91,8 +108,9 @@ def _clean(value: Any) -> Any:
 
 
 def prepare(scenario: Scenario, out: Path) -> tuple[NetworkSpec, Path]:
-    """Write network, routes and .sumocfg of a scenario into ``out``."""
+    """Write network, routes and .sumocfg of a scenario into ``out`` (marked incomplete)."""
     out.mkdir(parents=True, exist_ok=True)
+    (out / INCOMPLETE).write_text("started\n", encoding="utf-8")
     (out / RESULT).unlink(missing_ok=True)
     spec = NetworkSpec(scenario.geometry)
     build_network(spec, out)
@@ -118,10 +136,15 @@ def run_scenario(
     """
     out = Path(out)
     started = time.perf_counter(), time.process_time()
-    spec, cfg = prepare(scenario, out)
-    backend = "traci" if gui else scenario.run.backend
-    ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args)
-    result = collect_metrics(scenario, out, ctrl)
+    try:
+        spec, cfg = prepare(scenario, out)
+        backend = "traci" if gui else scenario.run.backend
+        ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args)
+        result = collect_metrics(scenario, out, ctrl)
+    except BaseException as err:
+        if out.is_dir():
+            (out / INCOMPLETE).write_text(f"failed: {type(err).__name__}: {err}\n", encoding="utf-8")
+        raise
     result.update(
         wall_time_s=time.perf_counter() - started[0],
         cpu_time_s=time.process_time() - started[1],
@@ -132,6 +155,7 @@ def run_scenario(
     write_events(out / EVENTS, ctrl.events)
     result = {k: _clean(v) for k, v in result.items()}
     write_json_atomic(out / RESULT, result)
+    (out / INCOMPLETE).unlink()
     return result
 
 
@@ -167,7 +191,10 @@ def simulate(
             skip_settled=skip_settled,
         )
         for _ in range(round(run.duration / run.step_length)):
-            session.step()
+            try:
+                session.step()
+            except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise several types
+                raise SumoError(f"step at t = {session.time():.1f} s: {err}") from err
             ctrl.step()
             if on_step is not None:
                 on_step(run.step_length)
@@ -180,6 +207,7 @@ def collect_metrics(scenario: Scenario, out: Path, ctrl: MergeController) -> dic
     trips = read_trips(out / TRIPINFO, MAIN_PREFIX, p.v_max)
     s = ctrl.stats
     m = ctrl.merges
+    collisions = count_collisions(out / COLLISIONS)
     return {
         "t_ave_s": mean_or_nan(trips.time_loss),
         "t_ave_step_s": mean_or_nan(trips.step_delay),
@@ -188,7 +216,7 @@ def collect_metrics(scenario: Scenario, out: Path, ctrl: MergeController) -> dic
         "merge_rate_per_s": m / t_max,
         "merges": m,
         "failed_merges": ctrl.failed_merges,
-        "collisions": count_collisions(out / COLLISIONS),
+        "collisions": collisions,
         "mean_wait_s": mean_or_nan(s.waits),
         "mean_queue_time_s": mean_or_nan(s.queue_times),
         "mean_queue_length": s.queue_sum / s.queue_samples if s.queue_samples else math.nan,
@@ -203,13 +231,51 @@ def collect_metrics(scenario: Scenario, out: Path, ctrl: MergeController) -> dic
         "speed_violations": s.speed_violations,
         "negative_gaps": s.negative_gaps,
         "appendix_a_brakings": sum(e["event"] == "appendix_a_start" for e in ctrl.events),
+        **invariants(scenario, ctrl, collisions),
         "t_max_s": t_max,
         "seed": scenario.run.seed,
         "params": scenario.to_dict(),
     }
 
 
-EVENT_FIELDS = ("time", "site", "event", "vehicle", "x", "speed", "a", "b", "m", "rule", "s_a", "s_b", "reason")
+def invariants(scenario: Scenario, ctrl: MergeController, collisions: int) -> dict[str, Any]:
+    """Safety invariants of a run: counts of violations and their total (0 for a sound run).
+
+    Collisions (SUMO), negative gaps and speeds outside [0, v_max] on the AV lane, and merges
+    outside 0 < x < L or into a gap narrower than 2 (h v_max + D), i.e. inside a platoon.
+    """
+    s, p, length = ctrl.stats, scenario.model, scenario.geometry.merge_length
+    merges = [e for e in ctrl.events if e["event"] == "merge"]
+    outside = sum(not (0.0 < e["x"] < length) for e in merges)
+    min_spacing = 2.0 * (p.h * p.v_max + p.D)
+    in_platoon = sum(e["spacing"] < min_spacing for e in merges)
+    counts = {
+        "collisions": collisions,
+        "negative_gaps": s.negative_gaps,
+        "speed_violations": s.speed_violations,
+        "merges_outside_region": outside,
+        "merges_inside_platoons": in_platoon,
+    }
+    return {"merges_outside_region": outside, "merges_inside_platoons": in_platoon,
+            "invariant_violations": sum(counts.values())}  # fmt: skip
+
+
+EVENT_FIELDS = (
+    "time",
+    "site",
+    "event",
+    "vehicle",
+    "x",
+    "speed",
+    "a",
+    "b",
+    "m",
+    "rule",
+    "s_a",
+    "s_b",
+    "spacing",
+    "reason",
+)
 
 
 def write_events(path: Path, events: list[dict]) -> None:

@@ -128,10 +128,17 @@ def test_missing_file_and_directory_are_clear_errors(tmp_path):
         load_scenario(tmp_path)
 
 
-def test_empty_file_gives_the_defaults(tmp_path):
+def test_empty_file_is_an_error(tmp_path):
     path = tmp_path / "empty.toml"
-    path.write_text("")
-    assert load_scenario(path) == Scenario()
+    path.write_text("# nothing here\n")
+    with pytest.raises(ConfigError, match="defines no keys"):
+        load_scenario(path)
+
+
+def test_upstream_must_be_long_enough_for_the_release_rule():
+    with pytest.raises(ConfigError, match="geometry.upstream_length"):
+        Scenario().with_values({"t_v": 20.0})
+    Scenario().with_values({"t_v": 20.0, "upstream_length": 1500.0})
 
 
 def test_set_assignments_parse_toml_values_and_bare_words():
