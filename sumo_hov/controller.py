@@ -1,6 +1,6 @@
 """The merging controller: steps through the paper's rules on top of a SUMO session.
 
-After every SUMO step, :meth:`MergeController.step` runs a short pipeline of phases:
+After every SUMO step, :meth:`HovController.step` runs a short pipeline of phases:
 
 1. ``_register``: take control of departed AVs (SUMO's speed checks and lane changes
    off), forget arrived ones;
@@ -60,8 +60,8 @@ class Episode:
 
 
 @dataclass
-class Accumulators:
-    """Running sums and extremes measured from SUMO's reported speeds and positions."""
+class LaneStats:
+    """Running sums and extremes on the AV lane, from SUMO's reported speeds and positions."""
 
     acc_sq: float = 0.0
     """Sum over AV-lane vehicles of the integral of theta(a) a^2 dt (Eq. 6) [m^2/s^3]."""
@@ -74,7 +74,16 @@ class Accumulators:
     speed_violations: int = 0
     """AV-lane samples with a speed outside [0, v_max]."""
     negative_gaps: int = 0
+
+
+@dataclass
+class SiteStats:
+    """What one merge site measured."""
+
+    merges: int = 0
+    failed_merges: int = 0
     waits: list[float] = field(default_factory=list)
+    """Head-of-queue waits at x_g [s]."""
     queue_times: list[float] = field(default_factory=list)
     """Release time minus the time the vehicle joined the queue [s]."""
     entry_speeds: list[float] = field(default_factory=list)
@@ -90,33 +99,237 @@ SUMO's positions (~1e-13 m x alpha/h), far below the 5e-8 at which a demand coul
 a speed by SPEED_SNAP in one step."""
 
 
-class MergeController:
-    """Applies the paper's merging method to one merge site of a running simulation."""
+class SiteLogic:
+    """The ramp queue, release, merge gate and Appendix A of one merge site (Eqs. 4, 8-16).
+
+    Works in the site's own x (x = 0 at its merge region); the AV-lane view it is given is
+    in the corridor's coordinate s, with x = s - s0.
+    """
+
+    def __init__(self, ctrl: HovController, site: MergeSite, ramp_arrivals: np.ndarray | None = None):
+        self.ctrl = ctrl
+        self.site = site
+        self.p = ctrl.p
+        self.stats = SiteStats()
+        self.attempt: Attempt | None = None
+        self.episodes: list[Episode] = []
+        self._arrivals = None if ramp_arrivals is None else list(np.sort(ramp_arrivals))
+        self._next_arrival = 0
+        self._placed = 0
+        self._queue: list[str] = []  # demand mode: ramp vehicles on their way to x_g, in order
+        self._v_m0 = expected_entry_speed(site.hold_x, self.p)
+        self.m: tuple[float, float] | None = None
+        """(x_m, v_m) of the ramp vehicle this step, while it is on the ramp."""
+
+    # --- reading -------------------------------------------------------------------------
+    def read_m(self) -> None:
+        self.m = None
+        att = self.attempt
+        if att is not None and att.vid in self.ctrl._ramp_state:
+            lane, pos, speed = self.ctrl.session.vehicle_state(att.vid)
+            offset = self.site.ramp_lanes.get(lane)
+            if offset is not None:
+                self.m = (pos + offset, speed)
+
+    # --- decisions -----------------------------------------------------------------------
+    def decide(self, t: float, view: _View, overrides: dict[str, float]) -> None:
+        self._update_episodes(t, view)
+        att = self.attempt
+        if att is not None and att.phase == "merging" and att.vid in view.index:
+            self._merge_completed(view)
+            att = None
+        if att is None:
+            self._place_next(t)
+            att = self.attempt
+        self._sample_queue(t)
+        if att is None or self.m is None:
+            return
+        x_m, v_m = self.m
+        if att.phase == "merging":
+            raise RuntimeError(f"SUMO did not carry out the lane change of {att.vid} into the AV lane")
+        s0 = self.site.s0
+        x = view.x - s0 if s0 else view.x
+        if att.phase == "waiting":
+            pair = release_pair(x, view.v, self.site.hold_x, self.p)
+            if pair is not None:
+                att.phase, att.release_at = "approach", t
+                self.stats.waits.append(t - att.head_at)
+                self.stats.queue_times.append(t - att.queued_at)
+                if self.site.queue == "demand":
+                    self.ctrl.session.resume(att.vid)
+                    self.ctrl.session.take_control(att.vid)
+                self._event(t, "release", att.vid, x_m, v_m, a=view.ids[pair + 1], b=view.ids[pair])
+        if att.phase == "approach" and x_m >= 0.0:
+            att.phase = "region"
+            self.stats.entry_speeds.append(v_m)
+        if att.phase == "region":
+            self._region_tick(t, view, x, att, x_m, v_m, overrides)
+
+    def _region_tick(self, t, view: _View, x, att: Attempt, x_m: float, v_m: float, overrides) -> None:
+        p, site = self.p, self.site
+        if x_m + v_m * self.ctrl.dt >= site.merge_length:
+            self.ctrl.session.remove_vehicle(att.vid)
+            self.stats.failed_merges += 1
+            self._event(t, "failed", att.vid, x_m, v_m)
+            self.ctrl._ramp_state.pop(att.vid, None)
+            self.attempt = None
+            self.m = None
+            self._place_next(t)
+            return
+        j = int(np.searchsorted(x, x_m))
+        a_id = view.ids[j] if j < len(view.ids) else None
+        b_id = view.ids[j - 1] if j > 0 else None
+        x_a, v_a = (x[j], view.v[j]) if a_id else (np.inf, p.v_max)
+        x_b, v_b = (x[j - 1], view.v[j - 1]) if b_id else (-np.inf, p.v_max)
+        a_m = self.ctrl._ramp_state[att.vid][0]
+        d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, site.merge_length, p)
+        att.m_demand = d.m_demand
+        if d.b_demand is not None and b_id is not None:
+            overrides[b_id] = min(d.b_demand, overrides.get(b_id, d.b_demand))
+        lane, _, _ = self.ctrl.session.vehicle_state(att.vid) if d.merge else (None, 0, 0)
+        if d.merge and lane in site.accel_lanes:
+            self.ctrl.session.change_lane(att.vid, site.accel_lanes[lane], self.ctrl.dt)
+            att.phase = "merging"
+            spacing = float(x_a - x_b)
+            self._event(
+                t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule=d.rule, s_a=d.s_a, s_b=d.s_b, spacing=spacing
+            )
+
+    def _merge_completed(self, view: _View) -> None:
+        m = self.attempt.vid
+        self.stats.merges += 1
+        self.ctrl._ramp_state.pop(m, None)
+        i = view.index[m]
+        if i > 0:
+            self.episodes.append(Episode(m=m, b=view.ids[i - 1]))
+        self.attempt = None
+
+    def _update_episodes(self, t: float, view: _View) -> None:
+        kept = []
+        for ep in self.episodes:
+            i, j = view.index.get(ep.m), view.index.get(ep.b)
+            if i is None or j is None or j != i - 1 or ep.b in self.ctrl._settled:
+                if ep.braking:
+                    self._event(t, "appendix_a_end", ep.b, m=ep.m, reason="pair broken")
+                continue
+            x_m, v_m, x_b, v_b = view.x[i], view.v[i], view.x[j], view.v[j]
+            if appendix_a_release(x_m, v_m, x_b, v_b, self.p):
+                if ep.braking:
+                    self._event(t, "appendix_a_end", ep.b, float(x_b - self.site.s0), float(v_b), m=ep.m)
+                continue
+            if not ep.braking and appendix_a_trigger(x_m, v_m, x_b, v_b, self.p):
+                ep.braking = True
+                self._event(t, "appendix_a_start", ep.b, float(x_b - self.site.s0), float(v_b), m=ep.m)
+            kept.append(ep)
+        self.episodes = kept
+
+    def braking(self):
+        """Vehicles b under Appendix A braking now."""
+        return (ep.b for ep in self.episodes if ep.braking)
+
+    # --- the ramp queue ------------------------------------------------------------------
+    def register_ramp_vehicle(self, vid: str) -> None:
+        """Demand mode: a ramp vehicle of the user's demand departed; it will stop at x_g."""
+        site = self.site
+        self.ctrl.session.stop_at(vid, site.hold_lane, site.hold_pos)
+        self._queue.append(vid)
+
+    def _queue_length(self, t: float) -> int:
+        """Vehicles that have arrived at the ramp and are not yet placed at x_g."""
+        if self.site.queue == "demand":
+            return len(self._queue)
+        if self._arrivals is None:
+            return 1
+        while self._next_arrival < len(self._arrivals) and self._arrivals[self._next_arrival] <= t + _TOL:
+            self._next_arrival += 1
+        return self._next_arrival - self._placed
+
+    def _place_next(self, t: float) -> None:
+        if self.attempt is not None or self._queue_length(t) <= 0:
+            return
+        site = self.site
+        if site.queue == "demand":
+            head = self._queue[0]
+            if not self.ctrl.session.stopped_at(head, site.hold_lane):
+                return
+            self._queue.pop(0)
+            self.attempt = Attempt(vid=head, queued_at=t, head_at=t, phase="waiting")
+            self.ctrl._ramp_state[head] = [0.0, 0.0, 0.0]
+            return
+        vid = f"{site.name}.{self._placed}"
+        queued = t if self._arrivals is None else float(self._arrivals[self._placed])
+        self.ctrl.session.add_vehicle(vid, site.ramp_route, site.ramp_type, 0, site.hold_pos, 0.0)
+        self.attempt = Attempt(vid=vid, queued_at=queued)
+        self._placed += 1
+
+    def _sample_queue(self, t: float) -> None:
+        if self._arrivals is None and self.site.queue != "demand":
+            return
+        att = self.attempt
+        waiting = self._queue_length(t) + (att is not None and att.phase in ("placed", "waiting"))
+        s = self.stats
+        s.queue_samples += 1
+        s.queue_sum += waiting
+        s.queue_max = max(s.queue_max, waiting)
+
+    # --- commands ------------------------------------------------------------------------
+    def command(self) -> None:
+        """Speed command of the ramp vehicle (hold, Eq. 12, or the region rules)."""
+        if self.m is None:
+            return
+        att, p, ctrl = self.attempt, self.p, self.ctrl
+        v_m = self.m[1]
+        state = ctrl._ramp_state[att.vid]
+        if att.phase == "waiting":
+            if self.site.queue == "demand":
+                return  # SUMO holds it at its stop
+            target = 0.0  # hold at x_g
+        else:
+            m_des = approach_demand(v_m, self._v_m0, p) if att.phase == "approach" else att.m_demand
+            a_new = lag_step(state[0], m_des, ctrl.dt, p.tau)
+            target, a_real = speed_step(v_m, a_new, ctrl.dt, p.v_max)
+            target, state[0] = float(target), float(a_real)
+        if state[1] != target:
+            ctrl.session.set_speed(att.vid, target)
+            state[1] = target
+
+    def _event(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
+        self.ctrl.events.append(
+            {"time": round(t, 6), "site": self.site.name, "event": kind, "vehicle": vid, "x": x, "speed": v, **extra}
+        )
+
+
+class HovController:
+    """The paper's method on a running simulation: ACC for every AV on the AV lane, and the
+    merging rules at each merge site. Call :meth:`step` after every SUMO step (or attach it
+    as a ``traci.StepListener`` with :meth:`step_listener`)."""
 
     def __init__(
         self,
         session: Session,
-        site: MergeSite,
+        sites: list[MergeSite],
         params: ModelParams,
         step_length: float,
-        decision_interval: float,
+        decision_interval: float = 0.1,
         av_types: tuple[str, ...] = ("av", "ramp_av"),
-        ramp_arrivals: np.ndarray | None = None,
+        ramp_arrivals: dict[str, np.ndarray] | None = None,
         skip_settled: bool = True,
     ):
+        if not sites:
+            raise ValueError("at least one merge site is needed")
         self.session = session
-        self.site = site
         self.p = params
         self.dt = step_length
         self._every = max(1, round(decision_interval / step_length))
         self._av_types = frozenset(av_types)
-        self._arrivals = None if ramp_arrivals is None else list(np.sort(ramp_arrivals))
-        self._next_arrival = 0
-        self._v_m0 = expected_entry_speed(site.hold_x, params)
         self._d_prime = params.brake_factor * params.d_max
-        self._av_lanes = tuple(site.av_lanes)
-        self._av_offsets = np.array([site.av_lanes[lane] for lane in self._av_lanes])
-        # AV-lane state, aligned with self._ids (vehicles in increasing x): acceleration
+        av_lanes = sites[0].av_lanes
+        if any(dict(site.av_lanes) != dict(av_lanes) for site in sites):
+            raise ValueError("all merge sites must share one AV lane (the same lanes and offsets)")
+        self._av_lanes = tuple(av_lanes)
+        self._av_offsets = np.array([av_lanes[lane] for lane in self._av_lanes])
+        self._settle_from = max(site.s0 + site.merge_length for site in sites)
+        # AV-lane state, aligned with self._ids (vehicles in increasing s): acceleration
         # state, last commanded speed, and speed SUMO reported at the previous step
         self._ids: tuple[str, ...] = ()
         self._index: dict[str, int] = {}
@@ -124,20 +337,18 @@ class MergeController:
         self._v_set = np.empty(0)
         self._v_prev = np.empty(0)
         self._ramp_state: dict[str, list[float]] = {}  # ramp vehicle -> [a, v_set, v_prev]
-        # vehicles at the front of the lane, past the merge region, that cruise at v_max at
+        # vehicles at the front of the lane, past every merge region, that cruise at v_max at
         # equilibrium or more behind a leader that does too: their update is exactly a
         # no-op from then on (docs/PERFORMANCE.md), so they need not be read or computed
         self._settled: set[str] = set()
         self._skip_settled = skip_settled
         self._steps = 0
-        self._placed = 0
-        self.attempt: Attempt | None = None
-        self.episodes: list[Episode] = []
+        arrivals = ramp_arrivals or {}
+        self.sites = [SiteLogic(self, site, arrivals.get(site.name)) for site in sites]
+        self._ramp_sites = {site.site.ramp_type: site for site in self.sites if site.site.queue == "demand"}
         self._overrides: dict[str, float] = {}
         self.events: list[dict] = []
-        self.stats = Accumulators()
-        self.merges = 0
-        self.failed_merges = 0
+        self.stats = LaneStats()
         self.departed_by_type: dict[str, int] = {}
 
     # --- the pipeline --------------------------------------------------------------------
@@ -148,20 +359,41 @@ class MergeController:
         view = self._read()
         self._measure(view)
         if self._steps % self._every == 0:
-            self._decide(t, view)
+            self._overrides = {}
+            for site in self.sites:
+                site.decide(t, view, self._overrides)
         self._command(view)
         self._steps += 1
+
+    def step_listener(self):
+        """A ``traci.StepListener`` (also accepted by libsumo) that calls :meth:`step`."""
+        from traci import StepListener
+
+        ctrl = self
+
+        class _Listener(StepListener):
+            def step(self, t=0):
+                ctrl.step()
+                return True
+
+        return _Listener()
 
     def _register(self, t: float) -> None:
         for vid in self.session.departed():
             vtype = self.session.vehicle_type(vid)
             self.departed_by_type[vtype] = self.departed_by_type.get(vtype, 0) + 1
+            site = self._ramp_sites.get(vtype)
+            if site is not None:
+                site.register_ramp_vehicle(vid)  # SUMO drives it to x_g; control starts at release
+                continue
             if vtype in self._av_types:
                 self.session.take_control(vid)
-                if self.attempt is not None and vid == self.attempt.vid:
-                    self.attempt.head_at = t
-                    self.attempt.phase = "waiting"
-                    self._ramp_state[vid] = [0.0, np.nan, np.nan]
+                for logic in self.sites:
+                    att = logic.attempt
+                    if att is not None and vid == att.vid:
+                        att.head_at = t
+                        att.phase = "waiting"
+                        self._ramp_state[vid] = [0.0, np.nan, np.nan]
         for vid in self.session.arrived():
             self._settled.discard(vid)
 
@@ -179,12 +411,8 @@ class MergeController:
         settled = self._settled
         while view.n_settled < len(ids) and ids[-1 - view.n_settled] in settled:
             view.n_settled += 1
-        att = self.attempt
-        if att is not None and att.vid in self._ramp_state:
-            lane, pos, speed = self.session.vehicle_state(att.vid)
-            offset = self.site.ramp_lanes.get(lane)
-            if offset is not None:
-                view.m = (pos + offset, speed)
+        for site in self.sites:
+            site.read_m()
         return view
 
     def _realign(self, ids: tuple[str, ...]) -> None:
@@ -211,123 +439,9 @@ class MergeController:
             s.negative_gaps += int(np.count_nonzero(gaps < 0))
         s.speed_violations += int(np.count_nonzero((view.v < -_TOL) | (view.v > p.v_max + _TOL)))
         self._v_prev = view.v
-        if view.m is not None:
-            self._ramp_state[self.attempt.vid][2] = view.m[1]
-
-    # --- decisions -----------------------------------------------------------------------
-    def _decide(self, t: float, view: _View) -> None:
-        self._overrides = {}
-        self._update_episodes(t, view)
-        att = self.attempt
-        if att is not None and att.phase == "merging" and att.vid in view.index:
-            self._merge_completed(t, view)
-            att = None
-        if att is None:
-            self._place_next(t)
-            att = self.attempt
-        self._sample_queue(t)
-        if att is None or view.m is None:
-            return
-        x_m, v_m = view.m
-        if att.phase == "merging":
-            raise RuntimeError(f"SUMO did not carry out the lane change of {att.vid} into the AV lane")
-        if att.phase == "waiting":
-            pair = release_pair(view.x, view.v, self.site.hold_x, self.p)
-            if pair is not None:
-                att.phase, att.release_at = "approach", t
-                self.stats.waits.append(t - att.head_at)
-                self.stats.queue_times.append(t - att.queued_at)
-                self._event(t, "release", att.vid, x_m, v_m, a=view.ids[pair + 1], b=view.ids[pair])
-        if att.phase == "approach" and x_m >= 0.0:
-            att.phase = "region"
-            self.stats.entry_speeds.append(v_m)
-        if att.phase == "region":
-            self._region_tick(t, view, att, x_m, v_m)
-
-    def _region_tick(self, t: float, view: _View, att: Attempt, x_m: float, v_m: float) -> None:
-        if x_m + v_m * self.dt >= self.site.merge_length:
-            self.session.remove_vehicle(att.vid)
-            self.failed_merges += 1
-            self._event(t, "failed", att.vid, x_m, v_m)
-            self._forget(att.vid)
-            self.attempt = None
-            view.m = None
-            self._place_next(t)
-            return
-        j = int(np.searchsorted(view.x, x_m))
-        a_id = view.ids[j] if j < len(view.ids) else None
-        b_id = view.ids[j - 1] if j > 0 else None
-        x_a, v_a = (view.x[j], view.v[j]) if a_id else (np.inf, self.p.v_max)
-        x_b, v_b = (view.x[j - 1], view.v[j - 1]) if b_id else (-np.inf, self.p.v_max)
-        a_m = self._ramp_state[att.vid][0]
-        d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, self.site.merge_length, self.p)
-        att.m_demand = d.m_demand
-        if d.b_demand is not None and b_id is not None:
-            self._overrides[b_id] = d.b_demand
-        if d.merge:
-            self.session.change_lane(att.vid, self.site.target_lane_index, self.dt)
-            att.phase = "merging"
-            spacing = float(x_a - x_b)
-            self._event(
-                t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule=d.rule, s_a=d.s_a, s_b=d.s_b, spacing=spacing
-            )
-
-    def _merge_completed(self, t: float, view: _View) -> None:
-        m = self.attempt.vid
-        self.merges += 1
-        self._ramp_state.pop(m, None)
-        i = view.index[m]
-        if i > 0:
-            self.episodes.append(Episode(m=m, b=view.ids[i - 1]))
-        self.attempt = None
-
-    def _update_episodes(self, t: float, view: _View) -> None:
-        kept = []
-        for ep in self.episodes:
-            i, j = view.index.get(ep.m), view.index.get(ep.b)
-            if i is None or j is None or j != i - 1 or ep.b in self._settled:
-                if ep.braking:
-                    self._event(t, "appendix_a_end", ep.b, m=ep.m, reason="pair broken")
-                continue
-            x_m, v_m, x_b, v_b = view.x[i], view.v[i], view.x[j], view.v[j]
-            released = appendix_a_release(x_m, v_m, x_b, v_b, self.p)
-            if released:
-                if ep.braking:
-                    self._event(t, "appendix_a_end", ep.b, float(x_b), float(v_b), m=ep.m)
-                continue
-            if not ep.braking and appendix_a_trigger(x_m, v_m, x_b, v_b, self.p):
-                ep.braking = True
-                self._event(t, "appendix_a_start", ep.b, float(x_b), float(v_b), m=ep.m)
-            kept.append(ep)
-        self.episodes = kept
-
-    # --- the ramp queue ------------------------------------------------------------------
-    def _queue_length(self, t: float) -> int:
-        """Vehicles that have arrived at the ramp and are not yet placed at x_g."""
-        if self._arrivals is None:
-            return 1
-        while self._next_arrival < len(self._arrivals) and self._arrivals[self._next_arrival] <= t + _TOL:
-            self._next_arrival += 1
-        return self._next_arrival - self._placed
-
-    def _place_next(self, t: float) -> None:
-        if self.attempt is not None or self._queue_length(t) <= 0:
-            return
-        vid = f"{self.site.name}.{self._placed}"
-        queued = t if self._arrivals is None else float(self._arrivals[self._placed])
-        site = self.site
-        self.session.add_vehicle(vid, site.ramp_route, site.ramp_type, 0, site.hold_pos, 0.0)
-        self.attempt = Attempt(vid=vid, queued_at=queued)
-        self._placed += 1
-
-    def _sample_queue(self, t: float) -> None:
-        if self._arrivals is None:
-            return
-        waiting = self._queue_length(t) + (self.attempt is not None and self.attempt.phase in ("placed", "waiting"))
-        s = self.stats
-        s.queue_samples += 1
-        s.queue_sum += waiting
-        s.queue_max = max(s.queue_max, waiting)
+        for site in self.sites:
+            if site.m is not None:
+                self._ramp_state[site.attempt.vid][2] = site.m[1]
 
     # --- commands ------------------------------------------------------------------------
     def _command(self, view: _View) -> None:
@@ -339,9 +453,9 @@ class MergeController:
             i = view.index.get(vid)
             if i is not None:
                 a_des[i] = min(a_des[i], demand)
-        for ep in self.episodes:
-            if ep.braking:
-                a_des[view.index[ep.b]] = -self._d_prime
+        for site in self.sites:
+            for b in site.braking():
+                a_des[view.index[b]] = -self._d_prime
         a_before = self._a
         a_new = lag_step(a_before, a_des, self.dt, p.tau)
         v_new, self._a = speed_step(view.v, a_new, self.dt, p.v_max)
@@ -350,8 +464,8 @@ class MergeController:
         for i, speed in zip(changed.tolist(), v_new[changed].tolist(), strict=True):
             self.session.set_speed(view.ids[i], speed)
         self._v_set[changed] = v_new[changed]
-        if view.m is not None:
-            self._command_ramp(view.m[1])
+        for site in self.sites:
+            site.command()
 
     def _settle(self, view: _View, a_before: np.ndarray, a_des: np.ndarray, v_new: np.ndarray) -> None:
         """Extend the settled run at the front of the lane by the vehicles just behind it that
@@ -360,7 +474,7 @@ class MergeController:
         i = len(view.ids) - view.n_settled - 1
         while (
             i >= 0
-            and view.x[i] > self.site.merge_length
+            and view.x[i] > self._settle_from
             and view.v[i] == v_max
             and v_new[i] == v_max
             and a_before[i] == 0.0
@@ -370,28 +484,35 @@ class MergeController:
             self._settled.add(view.ids[i])
             i -= 1
 
-    def _command_ramp(self, v_m: float) -> None:
-        att, p = self.attempt, self.p
-        state = self._ramp_state[att.vid]
-        if att.phase == "waiting":
-            target = 0.0  # hold at x_g
-        else:
-            m_des = approach_demand(v_m, self._v_m0, p) if att.phase == "approach" else att.m_demand
-            a_new = lag_step(state[0], m_des, self.dt, p.tau)
-            target, a_real = speed_step(v_m, a_new, self.dt, p.v_max)
-            target, state[0] = float(target), float(a_real)
-        if state[1] != target:
-            self.session.set_speed(att.vid, target)
-            state[1] = target
+    # --- results -------------------------------------------------------------------------
+    @property
+    def merges(self) -> int:
+        return sum(site.stats.merges for site in self.sites)
 
-    # --- bookkeeping ---------------------------------------------------------------------
-    def _forget(self, vid: str) -> None:
-        self._ramp_state.pop(vid, None)
+    @property
+    def failed_merges(self) -> int:
+        return sum(site.stats.failed_merges for site in self.sites)
 
-    def _event(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
-        self.events.append(
-            {"time": round(t, 6), "site": self.site.name, "event": kind, "vehicle": vid, "x": x, "speed": v, **extra}
-        )
+    def events_frame(self):
+        """The events (release, merge, failed, appendix_a_start/end) as a pandas DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(self.events)
+
+    def site_metrics(self, t_max: float | None = None) -> dict[str, dict]:
+        """Per-site merges, merge rate, failed merges, mean wait and entry speed."""
+        t_max = t_max if t_max is not None else self.session.time()
+        out = {}
+        for logic in self.sites:
+            st = logic.stats
+            out[logic.site.name] = {
+                "merges": st.merges,
+                "merge_rate_per_s": st.merges / t_max if t_max > 0 else float("nan"),
+                "failed_merges": st.failed_merges,
+                "mean_wait_s": float(np.mean(st.waits)) if st.waits else float("nan"),
+                "entry_speed_mps": float(np.mean(st.entry_speeds)) if st.entry_speeds else float("nan"),
+            }
+        return out
 
 
 class _View:

@@ -20,7 +20,7 @@ from typing import Any
 
 from sumo_hov import __version__
 from sumo_hov.config import Scenario, to_toml
-from sumo_hov.controller import MergeController
+from sumo_hov.controller import HovController
 from sumo_hov.demand import (
     AV_TYPE,
     MAIN_PREFIX,
@@ -168,7 +168,7 @@ def simulate(
     on_step: Callable[[float], None] | None = None,
     extra_args: list[str] | None = None,
     skip_settled: bool = True,
-) -> MergeController:
+) -> HovController:
     """Run SUMO on prepared files under the controller; return the controller (its sums and events).
 
     ``skip_settled=False`` reads and computes every AV every step (for tests: the results
@@ -181,13 +181,13 @@ def simulate(
     args = ["-c", str(cfg)] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + list(extra_args or [])
     site = MergeSite.from_spec(spec)
     with Session(args, backend=backend, gui=gui) as session:
-        ctrl = MergeController(
+        ctrl = HovController(
             session,
-            site,
+            [site],
             scenario.model,
             run.step_length,
             run.decision_interval,
-            ramp_arrivals=arrivals,
+            ramp_arrivals=None if arrivals is None else {site.name: arrivals},
             skip_settled=skip_settled,
         )
         for _ in range(round(run.duration / run.step_length)):
@@ -201,11 +201,12 @@ def simulate(
     return ctrl
 
 
-def collect_metrics(scenario: Scenario, out: Path, ctrl: MergeController) -> dict[str, Any]:
+def collect_metrics(scenario: Scenario, out: Path, ctrl: HovController) -> dict[str, Any]:
     """The metrics of a finished run, from SUMO's outputs and the controller's sums."""
     p, t_max = scenario.model, scenario.run.duration
     trips = read_trips(out / TRIPINFO, MAIN_PREFIX, p.v_max)
     s = ctrl.stats
+    site = ctrl.sites[0].stats
     m = ctrl.merges
     collisions = count_collisions(out / COLLISIONS)
     return {
@@ -217,11 +218,11 @@ def collect_metrics(scenario: Scenario, out: Path, ctrl: MergeController) -> dic
         "merges": m,
         "failed_merges": ctrl.failed_merges,
         "collisions": collisions,
-        "mean_wait_s": mean_or_nan(s.waits),
-        "mean_queue_time_s": mean_or_nan(s.queue_times),
-        "mean_queue_length": s.queue_sum / s.queue_samples if s.queue_samples else math.nan,
-        "max_queue_length": s.queue_max if s.queue_samples else math.nan,
-        "entry_speed_mps": mean_or_nan(s.entry_speeds),
+        "mean_wait_s": mean_or_nan(site.waits),
+        "mean_queue_time_s": mean_or_nan(site.queue_times),
+        "mean_queue_length": site.queue_sum / site.queue_samples if site.queue_samples else math.nan,
+        "max_queue_length": site.queue_max if site.queue_samples else math.nan,
+        "entry_speed_mps": mean_or_nan(site.entry_speeds),
         "inflow_veh_per_s": ctrl.departed_by_type.get(AV_TYPE, 0) / t_max,
         "expected_inflow_veh_per_s": expected_flow(scenario.demand, p),
         "completed_trips": int(trips.time_loss.size),
@@ -238,7 +239,7 @@ def collect_metrics(scenario: Scenario, out: Path, ctrl: MergeController) -> dic
     }
 
 
-def invariants(scenario: Scenario, ctrl: MergeController, collisions: int) -> dict[str, Any]:
+def invariants(scenario: Scenario, ctrl: HovController, collisions: int) -> dict[str, Any]:
     """Safety invariants of a run: counts of violations and their total (0 for a sound run).
 
     Collisions (SUMO), negative gaps and speeds outside [0, v_max] on the AV lane, and merges

@@ -93,6 +93,28 @@ class Session:
         self._get_pos = getattr(raw, "vehicle_getLanePosition", vehicle.getLanePosition)
         self._get_speed = getattr(raw, "vehicle_getSpeed", vehicle.getSpeed)
 
+    @classmethod
+    def attach(cls, api, backend: str | None = None) -> Session:
+        """A session over a simulation the caller started (the libsumo module, the traci
+        module, or a traci connection); closing it is left to the caller."""
+        self = cls.__new__(cls)
+        if backend is None:
+            backend = "libsumo" if getattr(api, "__name__", "") == "libsumo" else "traci"
+        self.backend = backend
+        self._tc = _constants()
+        self._api = api
+        self._open = False
+        vehicle = api.vehicle
+        raw = getattr(api, "_libsumo", None) if backend == "libsumo" else None
+        self._get_pos = getattr(raw, "vehicle_getLanePosition", vehicle.getLanePosition)
+        self._get_speed = getattr(raw, "vehicle_getSpeed", vehicle.getSpeed)
+        return self
+
+    @property
+    def api(self):
+        """The libsumo module or TraCI connection behind this session."""
+        return self._api
+
     # --- time -----------------------------------------------------------------------
     def step(self) -> None:
         self._api.simulationStep()
@@ -168,6 +190,18 @@ class Session:
         """Lane ID, lane position and speed of one vehicle."""
         vehicle = self._api.vehicle
         return vehicle.getLaneID(vid), self._get_pos(vid), self._get_speed(vid)
+
+    def stop_at(self, vid: str, lane: str, pos: float) -> None:
+        """Make a vehicle stop with its front at ``pos`` on ``lane`` until :meth:`resume`."""
+        edge, _, index = lane.rpartition("_")
+        self._api.vehicle.setStop(vid, edge, pos=pos, laneIndex=int(index), duration=1e7)
+
+    def stopped_at(self, vid: str, lane: str) -> bool:
+        vehicle = self._api.vehicle
+        return bool(vehicle.getStopState(vid) & 1) and vehicle.getLaneID(vid) == lane
+
+    def resume(self, vid: str) -> None:
+        self._api.vehicle.resume(vid)
 
     def set_speed(self, vid: str, speed: float) -> None:
         self._api.vehicle.setSpeed(vid, float(speed))
