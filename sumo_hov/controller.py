@@ -231,6 +231,7 @@ class SiteLogic:
     def register_ramp_vehicle(self, vid: str) -> None:
         """Demand mode: a ramp vehicle of the user's demand departed; it will stop at x_g."""
         site = self.site
+        self.ctrl.session.keep_lane(vid)  # SUMO must not merge it on its own
         self.ctrl.session.stop_at(vid, site.hold_lane, site.hold_pos)
         self._queue.append(vid)
 
@@ -314,6 +315,7 @@ class HovController:
         av_types: tuple[str, ...] = ("av", "ramp_av"),
         ramp_arrivals: dict[str, np.ndarray] | None = None,
         skip_settled: bool = True,
+        plugin: bool = False,
     ):
         if not sites:
             raise ValueError("at least one merge site is needed")
@@ -345,7 +347,9 @@ class HovController:
         self._steps = 0
         arrivals = ramp_arrivals or {}
         self.sites = [SiteLogic(self, site, arrivals.get(site.name)) for site in sites]
-        self._ramp_sites = {site.site.ramp_type: site for site in self.sites if site.site.queue == "demand"}
+        self._demand_sites = [site for site in self.sites if site.site.queue == "demand"]
+        self._ramp_types = frozenset(t for site in self._demand_sites for t in site.site.ramp_types)
+        self._foreign: set[str] = set()  # vehicles that are not AVs: must never be on the AV lane
         self._overrides: dict[str, float] = {}
         self.events: list[dict] = []
         self.stats = LaneStats()
@@ -382,11 +386,11 @@ class HovController:
         for vid in self.session.departed():
             vtype = self.session.vehicle_type(vid)
             self.departed_by_type[vtype] = self.departed_by_type.get(vtype, 0) + 1
-            site = self._ramp_sites.get(vtype)
-            if site is not None:
-                site.register_ramp_vehicle(vid)  # SUMO drives it to x_g; control starts at release
-                continue
-            if vtype in self._av_types:
+            if vtype in self._ramp_types and self._register_ramp(vid, vtype):
+                continue  # SUMO drives it to x_g; control starts at release
+            if vtype not in self._av_types:
+                self._foreign.add(vid)
+            else:
                 self.session.take_control(vid)
                 for logic in self.sites:
                     att = logic.attempt
@@ -396,6 +400,17 @@ class HovController:
                         self._ramp_state[vid] = [0.0, np.nan, np.nan]
         for vid in self.session.arrived():
             self._settled.discard(vid)
+            self._foreign.discard(vid)
+
+    def _register_ramp(self, vid: str, vtype: str) -> bool:
+        """Hand a ramp vehicle of the user's demand to the site whose hold point is on its route."""
+        edges = set(self.session.route(vid))
+        for logic in self._demand_sites:
+            site = logic.site
+            if vtype in site.ramp_types and site.hold_lane.rpartition("_")[0] in edges:
+                logic.register_ramp_vehicle(vid)
+                return True
+        return False
 
     def _read(self) -> _View:
         st = self.session.read_lanes(self._av_lanes, self._settled if self._skip_settled else ())
@@ -406,6 +421,9 @@ class HovController:
             ids, x, v = [ids[i] for i in order], x[order], v[order]
         ids = tuple(ids)
         if ids != self._ids:
+            if self._foreign and not self._foreign.isdisjoint(ids):
+                intruder = sorted(self._foreign.intersection(ids))[0]
+                raise RuntimeError(f"vehicle {intruder!r}, not an AV, is on the AV lane: restrict its permissions")
             self._realign(ids)
         view = _View(self._ids, x, v, self._index)
         settled = self._settled
@@ -498,6 +516,28 @@ class HovController:
         import pandas as pd
 
         return pd.DataFrame(self.events)
+
+    def lane_metrics(self, t_max: float | None = None) -> dict[str, float]:
+        """a_tot and d_tot (Eqs. 6-7, normalised by M T_max) and the AV-lane safety figures."""
+        import math
+
+        t_max = t_max if t_max is not None else self.session.time()
+        s, m = self.stats, self.merges
+        norm = m * t_max
+        return {
+            "a_tot": math.sqrt(s.acc_sq / norm) if norm > 0 else math.nan,
+            "d_tot": math.sqrt(s.dec_sq / norm) if norm > 0 else math.nan,
+            "t_max_s": t_max,
+            "merges": m,
+            "min_gap_m": s.min_gap,
+            "max_decel_mps2": s.max_decel,
+            "negative_gaps": s.negative_gaps,
+            "speed_violations": s.speed_violations,
+        }
+
+    def write_events(self, path) -> None:
+        """Write the events table to ``path`` (CSV)."""
+        self.events_frame().to_csv(path, index=False)
 
     def site_metrics(self, t_max: float | None = None) -> dict[str, dict]:
         """Per-site merges, merge rate, failed merges, mean wait and entry speed."""

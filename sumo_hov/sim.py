@@ -194,11 +194,21 @@ class Session:
     def stop_at(self, vid: str, lane: str, pos: float) -> None:
         """Make a vehicle stop with its front at ``pos`` on ``lane`` until :meth:`resume`."""
         edge, _, index = lane.rpartition("_")
-        self._api.vehicle.setStop(vid, edge, pos=pos, laneIndex=int(index), duration=1e7)
+        try:
+            self._api.vehicle.setStop(vid, edge, pos=pos, laneIndex=int(index), duration=1e7)
+        except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise different types
+            raise SumoError(f"hold: ramp vehicle {vid!r} cannot stop at {pos:.1f} m on {lane!r}: {err}") from err
 
     def stopped_at(self, vid: str, lane: str) -> bool:
         vehicle = self._api.vehicle
         return bool(vehicle.getStopState(vid) & 1) and vehicle.getLaneID(vid) == lane
+
+    def keep_lane(self, vid: str) -> None:
+        """No lane changes of SUMO's own for this vehicle (it keeps SUMO's speed control)."""
+        self._api.vehicle.setLaneChangeMode(vid, 0)
+
+    def route(self, vid: str) -> tuple[str, ...]:
+        return tuple(self._api.vehicle.getRoute(vid))
 
     def resume(self, vid: str) -> None:
         self._api.vehicle.resume(vid)

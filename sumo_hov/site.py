@@ -14,7 +14,7 @@ against a running simulation and returns :class:`MergeSite` objects for the cont
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 
 from sumo_hov.demand import RAMP_ROUTE, RAMP_TYPE
@@ -48,12 +48,17 @@ class MergeSite:
     """``managed``: the controller places queued vehicles at x_g (generated scenarios);
     ``demand``: the ramp vehicles of the user's own demand drive to x_g and stop there."""
     ramp_route: str = RAMP_ROUTE
-    ramp_type: str = RAMP_TYPE
-    lane_x: Mapping[str, float] = field(init=False, repr=False)
+    """Route of the vehicles a managed queue places at x_g."""
+    ramp_types: tuple[str, ...] = (RAMP_TYPE,)
+    """vTypes of this site's ramp vehicles (the first is used for a managed queue)."""
 
     def __post_init__(self) -> None:
         for name in ("av_lanes", "ramp_lanes", "accel_lanes"):
             object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
+
+    @property
+    def ramp_type(self) -> str:
+        return self.ramp_types[0]
 
     @property
     def hold_pos(self) -> float:
@@ -95,8 +100,10 @@ class SiteSpec:
     """(AV-lane lane ID, lane position) where the merge region starts: x = 0."""
     merge_length: float
     """L [m]."""
-    hold: tuple[str, float]
-    """(ramp lane ID, lane position) of the hold point x_g."""
+    hold: tuple[str, float] | None = None
+    """(ramp lane ID, lane position) of the hold point x_g; or give ``hold_x``."""
+    hold_x: float | None = None
+    """x_g [m] (< 0): road distance of the hold point before the merge region."""
     ramp_types: Sequence[str] = ("ramp_av",)
     """vTypes of this ramp's vehicles: held at x_g, released and merged by the controller."""
 
@@ -181,9 +188,14 @@ def resolve_site(api, spec: SiteSpec, av_offsets: Mapping[str, float]) -> MergeS
             raise SiteError(f"site {name!r}: acceleration lane {lane!r} is not next to the AV lane {av_lane!r}")
         accel_x[lane] = av_offsets[av_lane] - s0
         targets[lane] = net.index(av_lane)
-    _check_region_covered(net, name, accel, accel_x, spec.merge_length)
     ramp_x = _ramp_offsets(net, name, spec.ramp_lanes, accel, accel_x)
-    hold_lane, hold_pos = spec.hold
+    beside = [
+        lane for lane in ramp_x if lane in accel_x or (lane.startswith(":") and ramp_x[lane] >= accel_x[accel[0]])
+    ]
+    _check_region_covered(net, name, beside, ramp_x, spec.merge_length)
+    if (spec.hold is None) == (spec.hold_x is None):
+        raise SiteError(f"site {name!r}: give exactly one of hold=(lane, position) and hold_x")
+    hold_lane, hold_pos = spec.hold if spec.hold is not None else _locate(net, name, ramp_x, accel, spec.hold_x)
     net.length(hold_lane, name)
     if hold_lane not in ramp_x or hold_lane in accel:
         raise SiteError(f"site {name!r}: hold lane {hold_lane!r} is not a ramp lane upstream of the merge region")
@@ -193,12 +205,22 @@ def resolve_site(api, spec: SiteSpec, av_offsets: Mapping[str, float]) -> MergeS
     return MergeSite(
         name=name, av_lanes=av_offsets, s0=s0, ramp_lanes=ramp_x, accel_lanes=targets,
         merge_length=spec.merge_length, hold_x=hold_x, hold_lane=hold_lane, queue="demand",
-        ramp_route="", ramp_type=spec.ramp_types[0],
+        ramp_route="", ramp_types=tuple(spec.ramp_types),
     )  # fmt: skip
 
 
+def _locate(net: _Net, name: str, ramp_x: dict, accel: list[str], hold_x: float) -> tuple[str, float]:
+    """The ramp lane and position of x = hold_x (normal lanes only)."""
+    for lane, x0 in ramp_x.items():
+        if lane in accel or lane.startswith(":"):
+            continue
+        if x0 <= hold_x <= x0 + net.length(lane, name):
+            return lane, hold_x - x0
+    raise SiteError(f"site {name!r}: hold_x {hold_x} m is outside the ramp")
+
+
 def _check_region_covered(net: _Net, name: str, accel: list[str], accel_x: dict, length: float) -> None:
-    """The merge region [0, L] must lie on the acceleration lane(s)."""
+    """The merge region [0, L] must lie on the acceleration lane(s) (and the junctions between them)."""
     spans = sorted((accel_x[lane], accel_x[lane] + net.length(lane, name)) for lane in accel)
     covered = 0.0
     for lo, hi in spans:
@@ -208,7 +230,8 @@ def _check_region_covered(net: _Net, name: str, accel: list[str], accel_x: dict,
     if spans[0][0] > 1e-6 or covered < length - 1e-6:
         raise SiteError(
             f"site {name!r}: the merge region [0, {length:g}] m is longer than the acceleration lane(s) "
-            f"{', '.join(accel)} (they cover [{spans[0][0]:.1f}, {covered:.1f}] m)"
+            f"{', '.join(lane for lane in accel if not lane.startswith(':'))} "
+            f"(they cover [{spans[0][0]:.1f}, {covered:.1f}] m)"
         )
 
 
