@@ -3,14 +3,17 @@
 After every SUMO step, :meth:`HovController.step` runs a short pipeline of phases:
 
 1. ``_register``: take control of departed AVs (SUMO's speed checks and lane changes
-   off), forget arrived ones;
-2. ``_read``: one subscription read, mapped to the paper's x (the site geometry);
+   off), hand ramp vehicles of a user's demand to their site, forget arrived ones;
+2. ``_read``: the AV lane lane by lane (settled vehicles left out), mapped to the
+   corridor's s, and each site's ramp vehicle m, mapped to the site's x;
 3. ``_measure``: accumulate the acceleration integrals of Eqs. (6)-(7) and safety checks
    from the speeds SUMO reports;
-4. ``_decide`` (every decision interval): queue, release (Eqs. 8-11), approach and entry
-   speed, the region rules and the merge gate (Eqs. 4, 5, 13-16), Appendix A episodes;
-5. ``_command``: desired accelerations for every AV (Eq. 1 / 5 with overrides), the lag
-   of Eq. (2), the limits of Eq. (3), and a speed command where the speed changes.
+4. ``SiteLogic.decide`` for every site (every decision interval): queue, release
+   (Eqs. 8-11), approach and entry speed, the region rules and the merge gate (Eqs. 4, 5,
+   13-16), Appendix A episodes;
+5. ``_command``: desired accelerations for every AV (Eq. 1 / 5 with the sites' overrides),
+   the lag of Eq. (2), the limits of Eq. (3), a speed command where the speed changes,
+   then each site's ramp vehicle.
 
 The controller owns each AV's acceleration state; SUMO's car-following never moves an AV.
 """
