@@ -176,6 +176,16 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from sumo_hov.plots import summary_markdown
+
+    folder = Path(args.folder)
+    if not (folder / "summary.parquet").exists():
+        raise ConfigError(f"{folder}: no summary.parquet here (run sumo-hov sweep first)")
+    print(summary_markdown(folder), end="")
+    return 0
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from sumo_hov.batch import load_sweep
 
@@ -226,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="draw the paper's figures from a sweep folder")
     plot.add_argument("folder")
     plot.set_defaults(func=cmd_plot)
+    report = sub.add_parser("report", help="print a sweep's summary as a Markdown table")
+    report.add_argument("folder")
+    report.set_defaults(func=cmd_report)
     rep = sub.add_parser("reproduce", help="sweep and plot the paper's Figs. 3-5")
     rep.add_argument("figure", choices=("fig3", "fig4", "fig5", "all"))
     rep.add_argument("--quick", action="store_true", help="a few seeds, short runs (minutes)")

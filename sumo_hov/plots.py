@@ -96,3 +96,39 @@ def plot_sweep_folder(folder: Path) -> list[Path]:
     t_max = sorted(done["duration"].unique().tolist()) if len(done) else []
     note = f"; {seeds} seeds x T_max {', '.join(f'{t:g}' for t in t_max)} s"
     return plot_summary(summary, grid_keys, folder / "figures", sweep.get("figure", ""), note)
+
+
+REPORT_METRICS = (
+    ("t_ave_s", "t_ave [s]", ".4f"),
+    ("a_tot", "a_tot [m/s²]", ".4f"),
+    ("d_tot", "d_tot [m/s²]", ".4f"),
+    ("merge_rate_per_s", "merge rate [1/s]", ".4f"),
+    ("mean_wait_s", "wait [s]", ".1f"),
+    ("entry_speed_mps", "v_m [m/s]", ".2f"),
+    ("inflow_veh_per_s", "inflow [veh/s]", ".4f"),
+    ("collisions", "collisions", ".0f"),
+    ("failed_merges", "failed", ".1f"),
+)
+
+
+def summary_markdown(folder: Path) -> str:
+    """The summary of a sweep folder as a Markdown table: mean ± 95% CI per point."""
+    import tomllib
+
+    from sumo_hov.batch import SUMMARY, SWEEP_COPY
+
+    folder = Path(folder)
+    summary = pd.read_parquet(folder / SUMMARY)
+    keys = list(tomllib.loads((folder / SWEEP_COPY).read_text(encoding="utf-8")).get("grid", {}))
+    head = [*keys, "n", *(label for _, label, _ in REPORT_METRICS)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for _, row in summary.sort_values(keys).iterrows():
+        cells = [f"{row[k]:g}" for k in keys] + [f"{int(row['n'])}"]
+        for metric, _, fmt in REPORT_METRICS:
+            mean, half = row.get(metric), row.get(f"{metric}_ci95")
+            text = "n/a" if pd.isna(mean) else format(mean, fmt)
+            if not pd.isna(mean) and not pd.isna(half) and half > 0:
+                text += f" ± {format(half, fmt)}"
+            cells.append(text)
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

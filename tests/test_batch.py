@@ -216,3 +216,14 @@ def test_a_dask_local_cluster_sweep_equals_the_local_one(tmp_path):
     pd.testing.assert_frame_equal(local, dask)
     rows = [json.loads(p.read_text()) for p in (tmp_path / "dask" / ROWS).glob("*.json")]
     assert len(rows) == 4
+
+
+def test_the_summary_prints_as_a_markdown_table(tmp_path):
+    from sumo_hov.plots import summary_markdown
+
+    frame = pd.DataFrame({"t_v": [0.0, 0.0, 2.5, 2.5], "t_ave_s": [0.1, 0.2, 0.01, 0.02], "status": ["done"] * 4})
+    summarise(frame, ["t_v"]).to_parquet(tmp_path / SUMMARY)
+    (tmp_path / "sweep.toml").write_text("[grid]\nt_v = [0.0, 2.5]\n")
+    table = summary_markdown(tmp_path)
+    assert table.splitlines()[0].startswith("| t_v | n | t_ave [s]")
+    assert "| 0 | 2 | 0.1500 ± 0.6353 |" in table
