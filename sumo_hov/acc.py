@@ -18,13 +18,12 @@ def acc_demand(x_lead, v_lead, x, v, a, p: ModelParams):
     A vehicle with no leader is passed ``x_lead = inf``; its demand is then ``+inf`` and
     Eq. (3a) turns it into ``a_max`` (free road).
     """
-    with np.errstate(invalid="ignore"):
-        return p.alpha / p.h * (x_lead - x - p.D - p.h * v) + p.k * (v_lead - v) - p.xi * a
+    return p.alpha / p.h * (x_lead - x - p.D - p.h * v) + p.k * (v_lead - v) - p.xi * a
 
 
 def clip_demand(a_des, p: ModelParams):
     """Eq. (3a): limit a desired acceleration to [-d_max, a_max]."""
-    return np.clip(a_des, -p.d_max, p.a_max)
+    return np.minimum(np.maximum(a_des, -p.d_max), p.a_max)
 
 
 def follow_demand(x_lead, v_lead, x, v, a, p: ModelParams):
@@ -53,8 +52,23 @@ def speed_step(v, a, dt: float, v_max: float):
     ``SPEED_SNAP`` of v_max is set to v_max, so that a platoon at equilibrium is an exact
     fixed point despite the rounding noise of SUMO's position arithmetic.
     """
-    v_new = np.clip(v + a * dt, 0.0, v_max)
+    v_new = np.minimum(np.maximum(v + a * dt, 0.0), v_max)
     v_new = np.where(v_max - v_new < SPEED_SNAP, v_max, v_new)
+    return v_new, (v_new - v) / dt
+
+
+def lag_decay(dt: float, tau: float) -> float:
+    """The factor e^(-dt/tau) of :func:`lag_step` (0 for tau = 0)."""
+    return float(np.exp(-dt / tau)) if tau > 0 else 0.0
+
+
+def vehicle_step(v: float, a: float, a_des: float, dt: float, decay: float, v_max: float) -> tuple[float, float]:
+    """One vehicle's Eq. (2) and (3b) step in plain floats, bit-identical to
+    :func:`lag_step` followed by :func:`speed_step`; returns (v_new, a_realised)."""
+    a_new = a_des + (a - a_des) * decay
+    v_new = min(max(v + a_new * dt, 0.0), v_max)
+    if v_max - v_new < SPEED_SNAP:
+        v_new = v_max
     return v_new, (v_new - v) / dt
 
 

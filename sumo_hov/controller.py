@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sumo_hov.acc import follow_demand, lag_step, speed_step
+from sumo_hov.acc import follow_demand, lag_decay, lag_step, speed_step, vehicle_step
 from sumo_hov.config import ModelParams
 from sumo_hov.merge import (
     appendix_a_release,
@@ -289,10 +289,8 @@ class SiteLogic:
                 return  # SUMO holds it at its stop
             target = 0.0  # hold at x_g
         else:
-            m_des = approach_demand(v_m, self._v_m0, p) if att.phase == "approach" else att.m_demand
-            a_new = lag_step(state[0], m_des, ctrl.dt, p.tau)
-            target, a_real = speed_step(v_m, a_new, ctrl.dt, p.v_max)
-            target, state[0] = float(target), float(a_real)
+            m_des = float(approach_demand(v_m, self._v_m0, p)) if att.phase == "approach" else att.m_demand
+            target, state[0] = vehicle_step(v_m, state[0], m_des, ctrl.dt, ctrl._decay, p.v_max)
         if state[1] != target:
             ctrl.session.set_speed(att.vid, target)
             state[1] = target
@@ -328,6 +326,7 @@ class HovController:
         self._every = max(1, round(decision_interval / step_length))
         self._av_types = frozenset(av_types)
         self._d_prime = params.brake_factor * params.d_max
+        self._decay = lag_decay(step_length, params.tau)
         av_lanes = sites[0].av_lanes
         if any(dict(site.av_lanes) != dict(av_lanes) for site in sites):
             raise ValueError("all merge sites must share one AV lane (the same lanes and offsets)")
@@ -417,7 +416,7 @@ class HovController:
 
     def _read(self) -> _View:
         st = self.session.read_lanes(self._av_lanes, self._settled if self._skip_settled else ())
-        x = st.pos + self._av_offsets[st.lane]
+        x = st.pos + np.repeat(self._av_offsets, st.counts)
         ids, v = st.ids, st.speed
         if x.size > 1 and not np.all(x[1:] > x[:-1]):
             order = np.argsort(x, kind="stable")
@@ -427,7 +426,7 @@ class HovController:
             if self._foreign and not self._foreign.isdisjoint(ids):
                 intruder = sorted(self._foreign.intersection(ids))[0]
                 raise RuntimeError(f"vehicle {intruder!r}, not an AV, is on the AV lane: restrict its permissions")
-            self._realign(ids)
+            self._realign(ids, v)
         view = _View(self._ids, x, v, self._index)
         settled = self._settled
         while view.n_settled < len(ids) and ids[-1 - view.n_settled] in settled:
@@ -436,30 +435,40 @@ class HovController:
             site.read_m()
         return view
 
-    def _realign(self, ids: tuple[str, ...]) -> None:
-        """Carry each vehicle's state over to a new AV-lane line-up (departures, merges, arrivals)."""
+    def _realign(self, ids: tuple[str, ...], v: np.ndarray) -> None:
+        """Carry each vehicle's state over to a new AV-lane line-up (departures, merges, arrivals).
+
+        A vehicle new to the lane starts with no acceleration, no speed commanded yet, and
+        its current speed as previous speed (so it adds nothing to Eqs. 6-7 in its first step).
+        """
         old = {vid: (a, vs, vp) for vid, a, vs, vp in zip(self._ids, self._a, self._v_set, self._v_prev, strict=True)}
-        fresh = (0.0, np.nan, np.nan)
-        rows = [old.get(vid) or self._ramp_state.get(vid) or fresh for vid in ids]
+        rows = [
+            old.get(vid) or self._ramp_state.get(vid) or (0.0, np.nan, speed)
+            for vid, speed in zip(ids, v.tolist(), strict=True)
+        ]
         state = np.array(rows, dtype=float).reshape(len(ids), 3)
         self._a, self._v_set, self._v_prev = state[:, 0].copy(), state[:, 1].copy(), state[:, 2].copy()
         self._ids = ids
         self._index = {vid: i for i, vid in enumerate(ids)}
 
     def _measure(self, view: _View) -> None:
-        s, p = self.stats, self.p
-        acc = (view.v - self._v_prev) / self.dt
-        acc = acc[np.isfinite(acc)]
-        s.acc_sq += float(np.sum(acc[acc > 0] ** 2)) * self.dt
-        s.dec_sq += float(np.sum(acc[acc < 0] ** 2)) * self.dt
+        s, p, v = self.stats, self.p, view.v
+        dv = v - self._v_prev
+        acc = dv[dv != 0.0] / self.dt  # most vehicles cruise: only the others contribute
         if acc.size:
+            s.acc_sq += float(np.sum(acc[acc > 0] ** 2)) * self.dt
+            s.dec_sq += float(np.sum(acc[acc < 0] ** 2)) * self.dt
             s.max_decel = max(s.max_decel, float(-acc.min()))
-        if view.x.size - view.n_settled > 0 and view.x.size > 1:
-            gaps = np.diff(view.x)[: view.x.size - view.n_settled] - p.vehicle_length
-            s.min_gap = min(s.min_gap, float(gaps.min()))
-            s.negative_gaps += int(np.count_nonzero(gaps < 0))
-        s.speed_violations += int(np.count_nonzero((view.v < -_TOL) | (view.v > p.v_max + _TOL)))
-        self._v_prev = view.v
+        active = view.x.size - view.n_settled
+        if active > 0 and view.x.size > 1:
+            gaps = np.diff(view.x[: active + 1]) - p.vehicle_length
+            smallest = float(gaps.min())
+            s.min_gap = min(s.min_gap, smallest)
+            if smallest < 0:
+                s.negative_gaps += int(np.count_nonzero(gaps < 0))
+        if v.size and (v.min() < -_TOL or v.max() > p.v_max + _TOL):
+            s.speed_violations += int(np.count_nonzero((v < -_TOL) | (v > p.v_max + _TOL)))
+        self._v_prev = v
         for site in self.sites:
             if site.m is not None:
                 self._ramp_state[site.attempt.vid][2] = site.m[1]

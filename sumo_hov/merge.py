@@ -56,16 +56,19 @@ def release_pair(x, v, hold_x: float, p: ModelParams) -> int | None:
         return None
     n_b = min(n_b, x.size - 1)
     x_b, v_b, x_a, v_a = x[:n_b], v[:n_b], x[1 : n_b + 1], v[1 : n_b + 1]
+    wide = np.flatnonzero(x_a >= x_b + 2.0 * (p.h * v_b + p.D))  # Eq. (9): gaps between platoons
+    if wide.size == 0:
+        return None
+    x_b, v_b, x_a, v_a = x_b[wide], v_b[wide], x_a[wide], v_a[wide]
     t_m = hold_time(hold_x, p)
     v_m0 = p.a_max * t_m
     with np.errstate(divide="ignore", invalid="ignore"):
         t_a = np.where(v_a > 0, -x_a / v_a, np.inf)
         t_b = np.where(v_b > 0, -x_b / v_b, np.inf)
-        ok = x_a >= x_b + 2.0 * (p.h * v_b + p.D)  # Eq. (9)
-        ok &= (t_a < t_m) & (t_m < t_b)
+        ok = (t_a < t_m) & (t_m < t_b)
         ok &= t_m > t_a + p.D / v_a + (p.h + p.t_v) * v_m0 / v_a - p.t_v  # Eq. (11a)
         ok &= t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b  # Eq. (11b)
-    hits = np.flatnonzero(ok)
+    hits = wide[ok]
     return int(hits[-1]) if hits.size else None
 
 

@@ -57,8 +57,8 @@ class LaneState:
     """Vehicles on a group of lanes after a step, as parallel sequences."""
 
     ids: list[str]
-    lane: np.ndarray
-    """Index, into the requested lane list, of each vehicle's lane."""
+    counts: list[int]
+    """How many of ``ids`` are on each requested lane, in order."""
     pos: np.ndarray
     """Lane position of the front bumper [m]."""
     speed: np.ndarray
@@ -175,7 +175,6 @@ class Session:
                 counts[j] -= cut
                 drop -= cut
                 j -= 1
-        lane_index = np.repeat(np.arange(len(lanes)), counts)
         if self.backend == "libsumo":
             pos = np.fromiter(map(self._get_pos, ids), float, n)
             speed = np.fromiter(map(self._get_speed, ids), float, n)
@@ -184,7 +183,7 @@ class Session:
             results = self._api.vehicle.getAllSubscriptionResults()
             pos = np.fromiter((results[v][tc.VAR_LANEPOSITION] for v in ids), float, n)
             speed = np.fromiter((results[v][tc.VAR_SPEED] for v in ids), float, n)
-        return LaneState(ids, lane_index, pos, speed)
+        return LaneState(ids, counts, pos, speed)
 
     def vehicle_state(self, vid: str) -> tuple[str, float, float]:
         """Lane ID, lane position and speed of one vehicle."""

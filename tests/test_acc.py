@@ -98,3 +98,21 @@ def test_a_speed_within_rounding_noise_of_v_max_snaps_to_v_max():
     v_new, a_real = speed_step(np.array([38.0, 38.0]), np.array([-3.6e-14, -1e-3]), 0.1, 38.0)
     assert v_new[0] == 38.0 and a_real[0] == 0.0
     assert v_new[1] < 38.0
+
+
+def test_the_single_vehicle_step_is_bit_identical_to_the_vectorised_one():
+    from sumo_hov.acc import lag_decay, vehicle_step
+
+    rng = np.random.default_rng(0)
+    n = 2000
+    v = np.concatenate([rng.uniform(0, 38, n - 3), [38.0, 38.0, 0.05]])
+    a = rng.uniform(-3, 3, n)
+    a_des = rng.uniform(-3, 3, n)
+    a_des[-3] = -3.6e-13  # rounding noise at v_max snaps back
+    for tau in (0.5, 0.0):
+        vec_v, vec_a = speed_step(v, lag_step(a, a_des, 0.1, tau), 0.1, 38.0)
+        for i in range(n):
+            assert vehicle_step(float(v[i]), float(a[i]), float(a_des[i]), 0.1, lag_decay(0.1, tau), 38.0) == (
+                vec_v[i],
+                vec_a[i],
+            )
