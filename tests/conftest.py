@@ -9,6 +9,12 @@ from sumo_hov.runner import run_scenario
 
 SHORT = 600.0  # [s] long enough for ~30 merges of the default scenario
 
+REQUIRED_KEYS = (
+    "t_ave_s", "a_tot", "d_tot", "merge_rate_per_s", "merges", "failed_merges", "collisions",
+    "mean_wait_s", "entry_speed_mps", "inflow_veh_per_s", "t_max_s", "seed", "params",
+)  # fmt: skip
+"""Keys every `sumo-hov run --json` result must have (the core issue's list)."""
+
 
 @pytest.fixture(scope="session")
 def default_run(tmp_path_factory) -> tuple[dict, Path]:

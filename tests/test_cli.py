@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+from conftest import REQUIRED_KEYS
 
 from sumo_hov.cli import main
 
@@ -72,18 +73,7 @@ def test_run_json_prints_one_object_with_the_required_keys(tmp_path):
     result = json.loads(proc.stdout)
     assert result["seed"] == 3 and result["t_max_s"] == 60.0
     assert result["params"]["model"]["t_v"] == 2.0
-    for key in (
-        "t_ave_s",
-        "a_tot",
-        "d_tot",
-        "merge_rate_per_s",
-        "merges",
-        "failed_merges",
-        "collisions",
-        "mean_wait_s",
-        "entry_speed_mps",
-        "inflow_veh_per_s",
-    ):
+    for key in REQUIRED_KEYS:
         assert key in result
     assert "simulating" not in proc.stderr  # no progress bar with --json
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sumolib
-from conftest import SHORT, comparable
+from conftest import REQUIRED_KEYS, SHORT, comparable
 
 from sumo_hov.config import Scenario, load_scenario
 from sumo_hov.demand import MAIN_PREFIX, expected_flow, platoon_schedule, streams
@@ -16,22 +16,6 @@ from sumo_hov.metrics import read_trips
 from sumo_hov.runner import CONFIG, EVENTS, RESULT, TRIPINFO, prepare, run_scenario
 
 pytestmark = pytest.mark.sumo
-
-REQUIRED = (
-    "t_ave_s",
-    "a_tot",
-    "d_tot",
-    "merge_rate_per_s",
-    "merges",
-    "failed_merges",
-    "collisions",
-    "mean_wait_s",
-    "entry_speed_mps",
-    "inflow_veh_per_s",
-    "t_max_s",
-    "seed",
-    "params",
-)
 
 
 def _events(out: Path) -> list[dict]:
@@ -51,7 +35,7 @@ def test_default_run_merges_without_collisions(default_run):
 
 def test_result_has_every_required_key_and_records_seed_and_params(default_run):
     result, out = default_run
-    for key in REQUIRED:
+    for key in REQUIRED_KEYS:
         assert key in result
     assert result["params"] == Scenario().with_values({"duration": SHORT}).to_dict()
     assert (out / RESULT).exists()
