@@ -94,6 +94,22 @@ def write_sumocfg(folder: Path, options: dict[str, str]) -> Path:
     return path
 
 
+def write_gui_settings(spec: NetworkSpec, folder: Path) -> Path:
+    """sumo-gui settings: a view on the merge region and a delay that lets a person follow it."""
+    g = spec.geometry
+    path = folder / "hov.gui.xml"
+    path.write_text(
+        "<viewsettings>\n"
+        '    <scheme name="real world"/>\n'
+        f'    <viewport zoom="{100.0 * spec.mainline_length() / (g.merge_length - g.hold_x + 200.0):.0f}" '
+        f'x="{g.merge_length / 2 + g.hold_x / 2:.1f}" y="0"/>\n'
+        '    <delay value="40"/>\n'
+        "</viewsettings>\n",
+        encoding="utf-8",
+    )
+    return path
+
+
 def write_json_atomic(path: Path, data: Any) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
@@ -178,7 +194,15 @@ def simulate(
     arrivals = None
     if scenario.demand.ramp_veh_per_h > 0:
         arrivals = ramp_arrivals(run.duration, scenario.demand.ramp_veh_per_h, streams(run.seed)["ramp"])
-    args = ["-c", str(cfg)] + (["--start", "true", "--quit-on-end", "true"] if gui else []) + list(extra_args or [])
+    gui_args = [
+        "--start",
+        "true",
+        "--quit-on-end",
+        "true",
+        "--gui-settings-file",
+        str(write_gui_settings(spec, cfg.parent)),
+    ]
+    args = ["-c", str(cfg)] + (gui_args if gui else []) + list(extra_args or [])
     site = MergeSite.from_spec(spec)
     with Session(args, backend=backend, gui=gui) as session:
         ctrl = HovController(
