@@ -119,7 +119,7 @@ class SiteLogic:
         self._arrivals = None if ramp_arrivals is None else list(np.sort(ramp_arrivals))
         self._next_arrival = 0
         self._placed = 0
-        self._queue: list[str] = []  # demand mode: ramp vehicles on their way to x_g, in order
+        self._queue: list[tuple[str, float]] = []  # demand mode: (ramp vehicle, departure), in order
         self._v_m0 = expected_entry_speed(site.hold_x, self.p)
         self.m: tuple[float, float] | None = None
         """(x_m, v_m) of the ramp vehicle this step, while it is on the ramp."""
@@ -231,12 +231,16 @@ class SiteLogic:
         return (ep.b for ep in self.episodes if ep.braking)
 
     # --- the ramp queue ------------------------------------------------------------------
-    def register_ramp_vehicle(self, vid: str) -> None:
+    def register_ramp_vehicle(self, vid: str, t: float) -> None:
         """Demand mode: a ramp vehicle of the user's demand departed; it will stop at x_g."""
         site = self.site
         self.ctrl.session.keep_lane(vid)  # SUMO must not merge it on its own
         self.ctrl.session.stop_at(vid, site.hold_lane, site.hold_pos)
-        self._queue.append(vid)
+        self._queue.append((vid, t))
+
+    def forget(self, vid: str) -> None:
+        """A vehicle left the network: it no longer queues here."""
+        self._queue = [(v, t) for v, t in self._queue if v != vid]
 
     def _queue_length(self, t: float) -> int:
         """Vehicles that have arrived at the ramp and are not yet placed at x_g."""
@@ -253,11 +257,11 @@ class SiteLogic:
             return
         site = self.site
         if site.queue == "demand":
-            head = self._queue[0]
+            head, departed = self._queue[0]
             if not self.ctrl.session.stopped_at(head, site.hold_lane):
                 return
             self._queue.pop(0)
-            self.attempt = Attempt(vid=head, queued_at=t, head_at=t, phase="waiting")
+            self.attempt = Attempt(vid=head, queued_at=departed, head_at=t, phase="waiting")
             self.ctrl._ramp_state[head] = [0.0, 0.0, 0.0]
             return
         vid = f"{site.name}.{self._placed}"
@@ -388,7 +392,7 @@ class HovController:
         for vid in self.session.departed():
             vtype = self.session.vehicle_type(vid)
             self.departed_by_type[vtype] = self.departed_by_type.get(vtype, 0) + 1
-            if vtype in self._ramp_types and self._register_ramp(vid, vtype):
+            if vtype in self._ramp_types and self._register_ramp(vid, vtype, t):
                 continue  # SUMO drives it to x_g; control starts at release
             if vtype not in self._av_types:
                 self._foreign.add(vid)
@@ -403,14 +407,16 @@ class HovController:
         for vid in self.session.arrived():
             self._settled.discard(vid)
             self._foreign.discard(vid)
+            for logic in self._demand_sites:
+                logic.forget(vid)
 
-    def _register_ramp(self, vid: str, vtype: str) -> bool:
+    def _register_ramp(self, vid: str, vtype: str, t: float) -> bool:
         """Hand a ramp vehicle of the user's demand to the site whose hold point is on its route."""
         edges = set(self.session.route(vid))
         for logic in self._demand_sites:
             site = logic.site
             if vtype in site.ramp_types and site.hold_lane.rpartition("_")[0] in edges:
-                logic.register_ramp_vehicle(vid)
+                logic.register_ramp_vehicle(vid, t)
                 return True
         return False
 
