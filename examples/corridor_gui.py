@@ -27,7 +27,7 @@ def main() -> None:
     folder = Path(args.out)
     corridor_net.build(folder, args.side)
     corridor_net.routes(folder, args.duration, side=args.side)
-    extra = ["--start", "true"] if args.start else []
+    extra = ["--quit-on-end", "true"] + (["--start", "true"] if args.start else [])
     traci.start([sumolib.checkBinary("sumo-gui"), *corridor_net.sumo_args(folder, args.duration), *extra])
     try:
         ctrl = attach(traci, corridor_net.lane_ids(args.side)["av_lanes"], corridor_net.sites(args.side),
