@@ -166,8 +166,3 @@ def appendix_a_release(x_m, v_m, x_b, v_b, p: ModelParams) -> bool:
     big_t = appendix_a_constants(p)["T"]
     demand = p.alpha / p.h * (x_m - x_b - p.D - p.h * v_b) + p.k * (v_m - v_b)
     return bool(v_b <= v_m or (demand > -d_prime and v_b < v_m + d_prime * big_t))
-
-
-def appendix_a_needed(v_m, v_b, p: ModelParams) -> bool:
-    """Whether the speed step v_b - v_m could still make b's ACC response exceed d'_max (Eq. A1)."""
-    return bool(v_b - v_m >= p.brake_factor * p.d_max * appendix_a_constants(p)["T"])

@@ -128,10 +128,6 @@ class Session:
     def arrived(self) -> tuple[str, ...]:
         return tuple(self._api.simulation.getArrivedIDList())
 
-    def collisions(self) -> int:
-        """Collisions SUMO detected in the last step."""
-        return int(self._api.simulation.getCollidingVehiclesNumber())
-
     # --- vehicles -------------------------------------------------------------------
     def vehicle_type(self, vid: str) -> str:
         return self._api.vehicle.getTypeID(vid)
