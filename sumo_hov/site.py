@@ -133,9 +133,9 @@ class _Net:
                 continue
             chain, via = [], link[4]
             while via and via.startswith(":") and via != target and len(chain) < 10:
-                chain.append(via)
-                nxt = [lk for lk in self.api.lane.getLinks(via)]
-                via = nxt[0][0] if nxt else ""
+                chain.append(via)  # an internal lane leads on through a single link
+                links = self.api.lane.getLinks(via)
+                via = links[0][0] if links else ""
             return chain
         raise SiteError(f"site {site!r}: lane {lane!r} has no connection to {target!r}")
 
