@@ -123,6 +123,8 @@ class SiteLogic:
         self._v_m0 = expected_entry_speed(site.hold_x, self.p)
         self.m: tuple[float, float] | None = None
         """(x_m, v_m) of the ramp vehicle this step, while it is on the ramp."""
+        self.m_lane = ""
+        """The lane the ramp vehicle is on this step."""
 
     # --- reading -------------------------------------------------------------------------
     def read_m(self) -> None:
@@ -132,7 +134,7 @@ class SiteLogic:
             lane, pos, speed = self.ctrl.session.vehicle_state(att.vid)
             offset = self.site.ramp_lanes.get(lane)
             if offset is not None:
-                self.m = (pos + offset, speed)
+                self.m, self.m_lane = (pos + offset, speed), lane
 
     # --- decisions -----------------------------------------------------------------------
     def decide(self, t: float, view: _View, overrides: dict[str, float]) -> None:
@@ -189,9 +191,8 @@ class SiteLogic:
         att.m_demand = d.m_demand
         if d.b_demand is not None and b_id is not None:
             overrides[b_id] = min(d.b_demand, overrides.get(b_id, d.b_demand))
-        lane, _, _ = self.ctrl.session.vehicle_state(att.vid) if d.merge else (None, 0, 0)
-        if d.merge and lane in site.accel_lanes:
-            self.ctrl.session.change_lane(att.vid, site.accel_lanes[lane], self.ctrl.dt)
+        if d.merge and self.m_lane in site.accel_lanes:  # not while on a junction's internal lane
+            self.ctrl.session.change_lane(att.vid, site.accel_lanes[self.m_lane], self.ctrl.dt)
             att.phase = "merging"
             spacing = float(x_a - x_b)
             self._event(
