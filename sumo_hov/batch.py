@@ -24,6 +24,7 @@ start the same child process on the workers.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -89,8 +90,9 @@ class Sweep:
         quick = dict(self.quick)
         seeds = quick.pop("seeds", self.seeds)
         grid = {k: quick.pop(k) for k in list(quick) if k in self.grid}
-        return Sweep(self.name, self.base, {**self.grid, **grid}, seeds, self.base_seed, self.figure,
-                     {**self.fixed, **quick}, {}, self.timeout_s, self.source)  # fmt: skip
+        return dataclasses.replace(
+            self, seeds=seeds, grid={**self.grid, **grid}, fixed={**self.fixed, **quick}, quick={}
+        )
 
     def runs(self) -> list[RunSpec]:
         """Every (point, seed) run, with its resolved scenario and stable id."""
