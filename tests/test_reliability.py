@@ -53,15 +53,29 @@ def _assert_clean_usage_error(code, capsys, *needles, out: Path | None = None):
         assert not out.exists()
 
 
-@pytest.mark.parametrize("name", sorted(SCENARIO_CASES))
-def test_malformed_scenario_file(name, quiet_dir, capsys):
-    text, key = SCENARIO_CASES[name]
+SWEEP_CASES = {
+    "no_grid": ("seeds = 2", "[grid]"),
+    "grid_value_not_a_list": ("[grid]\nt_v = 1.0", "non-empty list"),
+    "unknown_grid_key": ("[grid]\nt_vv = [1.0]", "t_vv: unknown key"),
+    "zero_seeds": ("seeds = 0\n[grid]\nt_v = [1.0]", "seeds"),
+    "bad_grid_value": ("[grid]\nt_v = [0.0, -2.0]", "model.t_v"),
+    "broken_toml": ("[grid\nt_v = [1.0]", "invalid TOML"),
+    "unknown_sweep_key": ("repeats = 3\n[grid]\nt_v = [1.0]", "unknown key"),
+}
+
+FILE_CASES = [("run", name, *case) for name, case in sorted(SCENARIO_CASES.items())] + [
+    ("sweep", name, *case) for name, case in sorted(SWEEP_CASES.items())
+]
+
+
+@pytest.mark.parametrize(("command", "name", "text", "needle"), FILE_CASES, ids=[f"{c}-{n}" for c, n, *_ in FILE_CASES])
+def test_a_malformed_file_is_a_clean_usage_error(command, name, text, needle, quiet_dir, capsys):
     path = quiet_dir / f"{name}.toml"
     path.write_text(text)
     out = quiet_dir / "out"
-    code = main(["run", str(path), "--out", str(out)])
-    _assert_clean_usage_error(code, capsys, str(path), key, out=out)
-    assert not (quiet_dir / "runs").exists()
+    code = main([command, str(path), "--out", str(out)])
+    _assert_clean_usage_error(code, capsys, str(path), needle, out=out)
+    assert not (quiet_dir / "runs").exists() and not (quiet_dir / "sweeps").exists()
 
 
 def test_missing_scenario_file(quiet_dir, capsys):
@@ -97,27 +111,6 @@ def test_out_below_a_file(quiet_dir, capsys):
 def test_bad_command_line_values(argv, needle, quiet_dir, capsys):
     code = main(["run", *argv, "--out", "o"])
     _assert_clean_usage_error(code, capsys, needle, out=quiet_dir / "o")
-
-
-SWEEP_CASES = {
-    "no_grid": ("seeds = 2", "[grid]"),
-    "grid_value_not_a_list": ("[grid]\nt_v = 1.0", "non-empty list"),
-    "unknown_grid_key": ("[grid]\nt_vv = [1.0]", "t_vv: unknown key"),
-    "zero_seeds": ("seeds = 0\n[grid]\nt_v = [1.0]", "seeds"),
-    "bad_grid_value": ("[grid]\nt_v = [0.0, -2.0]", "model.t_v"),
-    "broken_toml": ("[grid\nt_v = [1.0]", "invalid TOML"),
-    "unknown_sweep_key": ("repeats = 3\n[grid]\nt_v = [1.0]", "unknown key"),
-}
-
-
-@pytest.mark.parametrize("name", sorted(SWEEP_CASES))
-def test_malformed_sweep_file(name, quiet_dir, capsys):
-    text, needle = SWEEP_CASES[name]
-    path = quiet_dir / f"{name}.toml"
-    path.write_text(text)
-    out = quiet_dir / "sw"
-    code = main(["sweep", str(path), "--out", str(out)])
-    _assert_clean_usage_error(code, capsys, str(path), needle, out=out)
 
 
 @pytest.mark.sumo
