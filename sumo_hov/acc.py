@@ -23,6 +23,8 @@ def acc_demand(x_lead, v_lead, x, v, a, p: ModelParams):
 
 def clip_demand(a_des, p: ModelParams):
     """Eq. (3a): limit a desired acceleration to [-d_max, a_max]."""
+    if isinstance(a_des, float):  # plain floats (and numpy scalars) without numpy's overhead
+        return min(max(a_des, -p.d_max), p.a_max)
     return np.minimum(np.maximum(a_des, -p.d_max), p.a_max)
 
 

@@ -4,27 +4,32 @@ After every SUMO step, :meth:`HovController.step` runs a short pipeline of phase
 
 1. ``_register``: take control of departed AVs (SUMO's speed checks and lane changes
    off), hand ramp vehicles of a user's demand to their site, forget arrived ones;
-2. ``_read``: the AV lane lane by lane (settled vehicles left out), mapped to the
-   corridor's s, and each site's ramp vehicle m, mapped to the site's x;
-3. ``_measure``: accumulate the acceleration integrals of Eqs. (6)-(7) and safety checks
-   from the speeds SUMO reports;
-4. ``SiteLogic.decide`` for every site (every decision interval): queue, release
+2. ``_read``: the AV lane's line-up, lane by lane, as a view that reads a vehicle's
+   position (mapped to the corridor's s) and speed from SUMO when first asked; and each
+   site's ramp vehicle m, mapped to the site's x;
+3. ``SiteLogic.decide`` for every site (every decision interval): queue, release
    (Eqs. 8-11), approach and entry speed, the region rules and the merge gate (Eqs. 4, 5,
    13-16), Appendix A episodes;
-5. ``_command``: desired accelerations for every AV (Eq. 1 / 5 with the sites' overrides),
-   the lag of Eq. (2), the limits of Eq. (3), a speed command where the speed changes,
-   then each site's ramp vehicle.
+4. ``_command``: for every AV whose update is not known to be a no-op, the acceleration
+   integrals of Eqs. (6)-(7) and safety checks from the speeds SUMO reports, then its
+   desired acceleration (Eq. 1 / 5 with the sites' overrides), the lag of Eq. (2), the
+   limits of Eq. (3), and a speed command where the speed changes; then each site's ramp
+   vehicle.
 
 The controller owns each AV's acceleration state; SUMO's car-following never moves an AV.
+An AV that cruises at v_max with no acceleration, at equilibrium spacing or more behind a
+leader that does too, is *settled*: its update is exactly a no-op (docs/PERFORMANCE.md),
+so it is neither read nor computed until its leader becomes active or a rule overrides it.
 """
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from sumo_hov.acc import follow_demand, lag_decay, lag_step, speed_step, vehicle_step
+from sumo_hov.acc import lag_decay, vehicle_step
 from sumo_hov.config import ModelParams
 from sumo_hov.merge import (
     appendix_a_release,
@@ -153,9 +158,8 @@ class SiteLogic:
         if att.phase == "merging":
             raise RuntimeError(f"SUMO did not carry out the lane change of {att.vid} into the AV lane")
         s0 = self.site.s0
-        x = view.x - s0 if s0 else view.x
         if att.phase == "waiting":
-            pair = release_pair(x, view.v, self.site.hold_x, self.p)
+            pair = release_pair(*view.upstream_of(s0), self.site.hold_x, self.p)
             if pair is not None:
                 att.phase, att.release_at = "approach", t
                 self.stats.waits.append(t - att.head_at)
@@ -168,9 +172,9 @@ class SiteLogic:
             att.phase = "region"
             self.stats.entry_speeds.append(v_m)
         if att.phase == "region":
-            self._region_tick(t, view, x, att, x_m, v_m, overrides)
+            self._region_tick(t, view, att, x_m, v_m, overrides)
 
-    def _region_tick(self, t, view: _View, x, att: Attempt, x_m: float, v_m: float, overrides) -> None:
+    def _region_tick(self, t, view: _View, att: Attempt, x_m: float, v_m: float, overrides) -> None:
         p, site = self.p, self.site
         if x_m + v_m * self.ctrl.dt >= site.merge_length:
             self.ctrl.session.remove_vehicle(att.vid)
@@ -181,11 +185,12 @@ class SiteLogic:
             self.m = None
             self._place_next(t)
             return
-        j = int(np.searchsorted(x, x_m))
+        s0 = site.s0
+        j = view.first_at_or_after(x_m, s0)  # a is the first AV at or ahead of m
         a_id = view.ids[j] if j < len(view.ids) else None
         b_id = view.ids[j - 1] if j > 0 else None
-        x_a, v_a = (x[j], view.v[j]) if a_id else (np.inf, p.v_max)
-        x_b, v_b = (x[j - 1], view.v[j - 1]) if b_id else (-np.inf, p.v_max)
+        x_a, v_a = (view.x(j) - s0, view.v(j)) if a_id else (np.inf, p.v_max)
+        x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (-np.inf, p.v_max)
         a_m = self.ctrl._ramp_state[att.vid][0]
         d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, site.merge_length, p)
         att.m_demand = d.m_demand
@@ -212,11 +217,11 @@ class SiteLogic:
         kept = []
         for ep in self.episodes:
             i, j = view.index.get(ep.m), view.index.get(ep.b)
-            if i is None or j is None or j != i - 1 or ep.b in self.ctrl._settled:
+            if i is None or j is None or j != i - 1:
                 if ep.braking:
                     self._event(t, "appendix_a_end", ep.b, m=ep.m, reason="pair broken")
                 continue
-            x_m, v_m, x_b, v_b = view.x[i], view.v[i], view.x[j], view.v[j]
+            x_m, v_m, x_b, v_b = view.x(i), view.v(i), view.x(j), view.v(j)
             if appendix_a_release(x_m, v_m, x_b, v_b, self.p):
                 if ep.braking:
                     self._event(t, "appendix_a_end", ep.b, float(x_b - self.site.s0), float(v_b), m=ep.m)
@@ -321,7 +326,6 @@ class HovController:
         av_types: tuple[str, ...] = ("av", "ramp_av"),
         ramp_arrivals: dict[str, np.ndarray] | None = None,
         skip_settled: bool = True,
-        plugin: bool = False,
     ):
         if not sites:
             raise ValueError("at least one merge site is needed")
@@ -336,21 +340,20 @@ class HovController:
         if any(dict(site.av_lanes) != dict(av_lanes) for site in sites):
             raise ValueError("all merge sites must share one AV lane (the same lanes and offsets)")
         self._av_lanes = tuple(av_lanes)
-        self._av_offsets = np.array([av_lanes[lane] for lane in self._av_lanes])
-        self._settle_from = max(site.s0 + site.merge_length for site in sites)
-        # AV-lane state, aligned with self._ids (vehicles in increasing s): acceleration
-        # state, last commanded speed, and speed SUMO reported at the previous step
+        self._av_offsets = tuple(float(av_lanes[lane]) for lane in self._av_lanes)
+        # the AV lane's line-up (vehicles in increasing s) and each vehicle's state:
+        # [acceleration, last commanded speed, speed SUMO reported when last read]
         self._ids: tuple[str, ...] = ()
         self._index: dict[str, int] = {}
-        self._a = np.empty(0)
-        self._v_set = np.empty(0)
-        self._v_prev = np.empty(0)
+        self._state: dict[str, list] = {}
         self._ramp_state: dict[str, list[float]] = {}  # ramp vehicle -> [a, v_set, v_prev]
-        # vehicles at the front of the lane, past every merge region, that cruise at v_max at
-        # equilibrium or more behind a leader that does too: their update is exactly a
-        # no-op from then on (docs/PERFORMANCE.md), so they need not be read or computed
-        self._settled: set[str] = set()
+        # vehicles whose last update was not a no-op (docs/PERFORMANCE.md): every other AV
+        # cruises at v_max with no acceleration at equilibrium spacing or more, and stays so
+        # exactly until its leader is active, so it is neither read nor computed
+        self._active: set[str] = set()
         self._skip_settled = skip_settled
+        self.updates = 0
+        """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
         self._steps = 0
         arrivals = ramp_arrivals or {}
         self.sites = [SiteLogic(self, site, arrivals.get(site.name)) for site in sites]
@@ -365,10 +368,10 @@ class HovController:
     # --- the pipeline --------------------------------------------------------------------
     def step(self) -> None:
         """Run all phases once; call after every SUMO step."""
+        self.session.refresh()
         t = self.session.time()
         self._register(t)
         view = self._read()
-        self._measure(view)
         if self._steps % self._every == 0:
             self._overrides = {}
             for site in self.sites:
@@ -406,7 +409,6 @@ class HovController:
                         att.phase = "waiting"
                         self._ramp_state[vid] = [0.0, np.nan, np.nan]
         for vid in self.session.arrived():
-            self._settled.discard(vid)
             self._foreign.discard(vid)
             for logic in self._demand_sites:
                 logic.forget(vid)
@@ -422,104 +424,120 @@ class HovController:
         return False
 
     def _read(self) -> _View:
-        st = self.session.read_lanes(self._av_lanes, self._settled if self._skip_settled else ())
-        x = st.pos + np.repeat(self._av_offsets, st.counts)
-        ids, v = st.ids, st.speed
-        if x.size > 1 and not np.all(x[1:] > x[:-1]):
-            order = np.argsort(x, kind="stable")
-            ids, x, v = [ids[i] for i in order], x[order], v[order]
+        ids, counts = self.session.lane_vehicles(self._av_lanes)
         ids = tuple(ids)
         if ids != self._ids:
             if self._foreign and not self._foreign.isdisjoint(ids):
                 intruder = sorted(self._foreign.intersection(ids))[0]
                 raise RuntimeError(f"vehicle {intruder!r}, not an AV, is on the AV lane: restrict its permissions")
-            self._realign(ids, v)
-        view = _View(self._ids, x, v, self._index)
-        settled = self._settled
-        while view.n_settled < len(ids) and ids[-1 - view.n_settled] in settled:
-            view.n_settled += 1
+            self._realign(ids)
+        active = set(self._active) if self._skip_settled else None
+        view = _View(self._ids, self._index, counts, self._av_offsets, self.session, self.p.v_max, active)
         for site in self.sites:
             site.read_m()
+            if site.m is not None:  # its speed, for Eqs. (6)-(7) once it is on the AV lane
+                self._ramp_state[site.attempt.vid][2] = site.m[1]
         return view
 
-    def _realign(self, ids: tuple[str, ...], v: np.ndarray) -> None:
+    def _realign(self, ids: tuple[str, ...]) -> None:
         """Carry each vehicle's state over to a new AV-lane line-up (departures, merges, arrivals).
 
-        A vehicle new to the lane starts with no acceleration, no speed commanded yet, and
-        its current speed as previous speed (so it adds nothing to Eqs. 6-7 in its first step).
+        A vehicle new to the lane (a departure, or a merged ramp vehicle with its state) is
+        active; a departure starts with no acceleration, no speed commanded yet, and its
+        current speed as previous speed (so it adds nothing to Eqs. 6-7 in its first step).
         """
-        old = {vid: (a, vs, vp) for vid, a, vs, vp in zip(self._ids, self._a, self._v_set, self._v_prev, strict=True)}
-        rows = [
-            old.get(vid) or self._ramp_state.get(vid) or (0.0, np.nan, speed)
-            for vid, speed in zip(ids, v.tolist(), strict=True)
-        ]
-        state = np.array(rows, dtype=float).reshape(len(ids), 3)
-        self._a, self._v_set, self._v_prev = state[:, 0].copy(), state[:, 1].copy(), state[:, 2].copy()
+        old, ramp, active = self._state, self._ramp_state, self._active
+        state = {}
+        for vid in ids:
+            st = old.get(vid)
+            if st is None:
+                st = list(ramp.get(vid) or (0.0, np.nan, None))
+                active.add(vid)
+            state[vid] = st
+        active.intersection_update(state)
+        self._state = state
         self._ids = ids
         self._index = {vid: i for i, vid in enumerate(ids)}
 
-    def _measure(self, view: _View) -> None:
-        s, p, v = self.stats, self.p, view.v
-        dv = v - self._v_prev
-        acc = dv[dv != 0.0] / self.dt  # most vehicles cruise: only the others contribute
-        if acc.size:
-            s.acc_sq += float(np.sum(acc[acc > 0] ** 2)) * self.dt
-            s.dec_sq += float(np.sum(acc[acc < 0] ** 2)) * self.dt
-            s.max_decel = max(s.max_decel, float(-acc.min()))
-        active = view.x.size - view.n_settled
-        if active > 0 and view.x.size > 1:
-            gaps = np.diff(view.x[: active + 1]) - p.vehicle_length
-            smallest = float(gaps.min())
-            s.min_gap = min(s.min_gap, smallest)
-            if smallest < 0:
-                s.negative_gaps += int(np.count_nonzero(gaps < 0))
-        if v.size and (v.min() < -_TOL or v.max() > p.v_max + _TOL):
-            s.speed_violations += int(np.count_nonzero((v < -_TOL) | (v > p.v_max + _TOL)))
-        self._v_prev = v
-        for site in self.sites:
-            if site.m is not None:
-                self._ramp_state[site.attempt.vid][2] = site.m[1]
-
     # --- commands ------------------------------------------------------------------------
     def _command(self, view: _View) -> None:
-        p, n = self.p, len(view.ids)
-        x_lead = np.append(view.x[1:], np.inf) if n else view.x
-        v_lead = np.append(view.v[1:], p.v_max) if n else view.v
-        a_des = follow_demand(x_lead, v_lead, view.x, view.v, self._a, p)
-        for vid, demand in self._overrides.items():
-            i = view.index.get(vid)
-            if i is not None:
-                a_des[i] = min(a_des[i], demand)
-        for site in self.sites:
-            for b in site.braking():
-                a_des[view.index[b]] = -self._d_prime
-        a_before = self._a
-        a_new = lag_step(a_before, a_des, self.dt, p.tau)
-        v_new, self._a = speed_step(view.v, a_new, self.dt, p.v_max)
-        self._settle(view, a_before, a_des, v_new)
-        changed = np.flatnonzero(v_new != self._v_set)
-        for i, speed in zip(changed.tolist(), v_new[changed].tolist(), strict=True):
-            self.session.set_speed(view.ids[i], speed)
-        self._v_set[changed] = v_new[changed]
+        """Measure, then command, every AV that is active, follows an active AV, or is
+        overridden: Eqs. (6)-(7) sums and safety checks from the speeds SUMO reports, then
+        Eqs. (1)/(5) with the sites' overrides, (2), (3), and a speed command where the
+        speed changes. Every other AV cruises at v_max with no acceleration, at equilibrium
+        spacing or more behind a leader that does too: its update is exactly a no-op."""
+        p, ids, index, state, active = self.p, view.ids, view.index, self._state, self._active
+        n = len(ids)
+        overrides = {index[vid]: demand for vid, demand in self._overrides.items() if vid in index}
+        braking = {index[b] for site in self.sites for b in site.braking()}
+        if self._skip_settled and not (view.active_ids or overrides or braking):
+            todo = ()  # the whole AV lane is settled (most steps)
+        elif self._skip_settled:
+            todo = {index[vid] for vid in view.active_ids}
+            todo.update([i - 1 for i in todo if i > 0])
+            todo.update(overrides)
+            todo.update(braking)
+            todo = sorted(todo)  # line-up order: the sums of Eqs. (6)-(7) add in a fixed order
+        else:
+            todo = range(n)
+        alpha_h, d, h, k, xi, d_max, a_max = p.alpha / p.h, p.D, p.h, p.k, p.xi, p.d_max, p.a_max
+        v_max, dt, decay, length, d_prime = p.v_max, self.dt, self._decay, p.vehicle_length, self._d_prime
+        v_lo, v_hi = -_TOL, v_max + _TOL
+        stats, set_speed = self.stats, self.session.set_speed
+        acc = []
+        for i in todo:
+            vid = ids[i]
+            st = state[vid]
+            x, v, a = view.x(i), view.v(i), st[0]
+            # measure (Eqs. 6-7 and the safety checks)
+            if st[2] is not None and v != st[2]:
+                acc.append((v - st[2]) / dt)
+            st[2] = v
+            if v < v_lo or v > v_hi:
+                stats.speed_violations += 1
+            # command: Eq. (1), the same expression as acc.acc_demand, in floats
+            if i + 1 < n:
+                x_lead = view.x(i + 1)
+                a_des = alpha_h * (x_lead - x - d - h * v) + k * (view.v(i + 1) - v) - xi * a
+                gap = (x_lead - x) - length
+                if gap < stats.min_gap:
+                    stats.min_gap = gap
+                if gap < 0:
+                    stats.negative_gaps += 1
+            else:
+                a_des = np.inf  # free road
+            a_des = min(max(a_des, -d_max), a_max)  # Eq. (3a)
+            if i in overrides:
+                a_des = min(a_des, overrides[i])
+            if i in braking:
+                a_des = -d_prime
+            v_new, a_real = vehicle_step(v, a, a_des, dt, decay, v_max)  # Eqs. (2), (3b)
+            st[0] = a_real
+            if v_new != st[1]:
+                set_speed(vid, v_new)
+                st[1] = v_new
+            if v == v_max and v_new == v_max and a == 0.0 and a_real == 0.0 and a_des >= -SETTLE_DEMAND:
+                active.discard(vid)  # a no-op, and stays one while its leader is settled
+            else:
+                active.add(vid)
+        self.updates += len(todo)
+        if acc:
+            self._add_accelerations(acc)
         for site in self.sites:
             site.command()
 
-    def _settle(self, view: _View, a_before: np.ndarray, a_des: np.ndarray, v_new: np.ndarray) -> None:
-        """Extend the settled run at the front of the lane by the vehicles just behind it that
-        cruise at v_max with no acceleration and a demand of at least -SETTLE_DEMAND."""
-        v_max, a_real = self.p.v_max, self._a
-        i = len(view.ids) - view.n_settled - 1
-        while (
-            i >= 0
-            and view.x[i] > self._settle_from
-            and view.v[i] == v_max
-            and v_new[i] == v_max
-            and a_before[i] == 0.0
-            and a_real[i] == 0.0
-            and a_des[i] >= -SETTLE_DEMAND
-        ):
-            self._settled.add(view.ids[i])
-            i -= 1
+    def _add_accelerations(self, acc: list[float]) -> None:
+        """Eqs. (6)-(7) integrands of one step, and the largest deceleration."""
+        s, dt = self.stats, self.dt
+        up = [a * a for a in acc if a > 0]
+        down = [a * a for a in acc if a < 0]
+        if up:
+            s.acc_sq += float(np.sum(up)) * dt  # numpy's pairwise sum, as in the reference
+        if down:
+            s.dec_sq += float(np.sum(down)) * dt
+        lowest = min(acc)
+        if all(a == a for a in acc):  # numpy's min (the reference) is nan if any is nan
+            s.max_decel = max(s.max_decel, -lowest)
 
     # --- results -------------------------------------------------------------------------
     @property
@@ -575,15 +593,57 @@ class HovController:
 
 
 class _View:
-    """AV-lane vehicles sorted by x, and the ramp vehicle m (x_m, v_m) if it is on the ramp."""
+    """The AV lane after a step: its line-up (vehicles in increasing s) and, read from SUMO
+    on first use, each vehicle's s and speed. A vehicle that is not active cruises at
+    exactly v_max, so its speed needs no read."""
 
-    __slots__ = ("ids", "x", "v", "index", "m", "n_settled")
+    __slots__ = ("ids", "index", "active_ids", "_counts", "_offsets", "_x", "_v", "_session", "_v_max")
 
-    def __init__(self, ids: tuple[str, ...], x: np.ndarray, v: np.ndarray, index: dict[str, int]):
-        self.ids = ids
-        self.x = x
-        self.v = v
-        self.index = index
-        self.m: tuple[float, float] | None = None
-        self.n_settled = 0
-        """How many vehicles at the end of ``ids`` are settled."""
+    def __init__(self, ids, index, counts, offsets, session: Session, v_max: float, active_ids=None):
+        self.ids: tuple[str, ...] = ids
+        self.index: dict[str, int] = index
+        self.active_ids: set[str] | None = active_ids
+        """The active vehicles at the start of the step (None: treat all as active, read every speed)."""
+        self._counts = counts
+        self._offsets = offsets
+        self._x: dict[int, float] = {}
+        self._v: dict[int, float] = {}
+        self._session = session
+        self._v_max = v_max
+
+    def x(self, i: int) -> float:
+        """s of the front bumper of vehicle ``i`` [m]: lane position plus its lane's offset."""
+        x = self._x.get(i)
+        if x is None:
+            lane, first = 0, self._counts[0]
+            while i >= first:
+                lane += 1
+                first += self._counts[lane]
+            x = self._x[i] = self._session.position(self.ids[i]) + self._offsets[lane]
+        return x
+
+    def v(self, i: int) -> float:
+        """Speed of vehicle ``i`` [m/s]."""
+        v = self._v.get(i)
+        if v is None:
+            vid = self.ids[i]
+            if self.active_ids is not None and vid not in self.active_ids:
+                return self._v_max  # settled: it cruises at exactly v_max
+            v = self._v[i] = self._session.speed(vid)
+        return v
+
+    def upstream_of(self, s0: float) -> tuple[list[float], list[float]]:
+        """x = s - s0 and speeds of the vehicles upstream of s0, and of the first at or past it."""
+        xs, vs = [], []
+        x_of, v_of = self.x, self.v
+        for i in range(len(self.ids)):
+            x = x_of(i) - s0
+            xs.append(x)
+            vs.append(v_of(i))
+            if x >= 0.0:
+                break
+        return xs, vs
+
+    def first_at_or_after(self, x: float, s0: float) -> int:
+        """Index of the first vehicle with s - s0 >= x (len(ids) if none), by bisection."""
+        return bisect_left(range(len(self.ids)), x, key=lambda i: self.x(i) - s0)

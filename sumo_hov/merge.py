@@ -46,34 +46,39 @@ def min_merge_spacing(p: ModelParams) -> float:
 def release_pair(x, v, hold_x: float, p: ModelParams) -> int | None:
     """Eqs. (8)-(11): index ``i`` of the pair (b = i, a = i + 1) that allows release now.
 
-    ``x`` and ``v`` describe the AV-lane vehicles sorted by increasing x. Of all pairs
-    that satisfy the rule, the one nearest the merge region is returned; None if none.
+    ``x`` and ``v`` describe the AV-lane vehicles sorted by increasing x; only the pairs
+    whose b is upstream of x = 0 (Eq. 8) matter, so the sequences may stop at the first
+    vehicle with x >= 0. Of all pairs that satisfy the rule, the one nearest the merge
+    region is returned; None if none. Written in plain floats, scanning from the merge
+    region upstream, because it runs at every decision while m waits.
     """
-    x = np.asarray(x, dtype=float)
-    v = np.asarray(v, dtype=float)
-    n_b = int(np.searchsorted(x, 0.0))  # Eq. (8): only pairs whose b has x_b < 0
-    if n_b == 0 or x.size < 2:
-        return None
-    n_b = min(n_b, x.size - 1)
-    x_b, v_b, x_a, v_a = x[:n_b], v[:n_b], x[1 : n_b + 1], v[1 : n_b + 1]
-    wide = np.flatnonzero(x_a >= x_b + 2.0 * (p.h * v_b + p.D))  # Eq. (9): gaps between platoons
-    if wide.size == 0:
-        return None
-    x_b, v_b, x_a, v_a = x_b[wide], v_b[wide], x_a[wide], v_a[wide]
+    n = len(x)
+    n_b = 0
+    while n_b < n and x[n_b] < 0.0:  # Eq. (8): only pairs whose b has x_b < 0
+        n_b += 1
+    n_b = min(n_b, n - 1)
     t_m = hold_time(hold_x, p)
     v_m0 = p.a_max * t_m
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_a = np.where(v_a > 0, -x_a / v_a, np.inf)
-        t_b = np.where(v_b > 0, -x_b / v_b, np.inf)
-        ok = (t_a < t_m) & (t_m < t_b)
-        ok &= t_m > t_a + p.D / v_a + (p.h + p.t_v) * v_m0 / v_a - p.t_v  # Eq. (11a)
-        ok &= t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b  # Eq. (11b)
-    hits = wide[ok]
-    return int(hits[-1]) if hits.size else None
+    for i in range(n_b - 1, -1, -1):
+        x_b, v_b, x_a, v_a = float(x[i]), float(v[i]), float(x[i + 1]), float(v[i + 1])
+        if not x_a >= x_b + 2.0 * (p.h * v_b + p.D):  # Eq. (9): gaps between platoons
+            continue
+        if not (v_a > 0.0 and v_b > 0.0):  # a vehicle at rest never reaches x = 0 (t = inf)
+            continue
+        t_a, t_b = -x_a / v_a, -x_b / v_b
+        if (
+            t_a < t_m < t_b
+            and t_m > t_a + p.D / v_a + (p.h + p.t_v) * v_m0 / v_a - p.t_v  # Eq. (11a)
+            and t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b  # Eq. (11b)
+        ):
+            return i
+    return None
 
 
 def approach_demand(v_m, v_m0: float, p: ModelParams):
     """Eq. (12): a_m^d = min{k (v_m0 - v_m), a_max} while x_g < x_m < 0."""
+    if isinstance(v_m, float):
+        return min(p.k * (v_m0 - v_m), p.a_max)
     return np.minimum(p.k * (v_m0 - v_m), p.a_max)
 
 

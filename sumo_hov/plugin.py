@@ -66,5 +66,4 @@ def attach(
         step_length,
         decision_interval,
         av_types=tuple(av_types) + ramp_types,
-        plugin=True,
     )

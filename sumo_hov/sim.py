@@ -1,18 +1,14 @@
 """The only module that talks to SUMO: a session over libsumo or TraCI.
 
-A ``Session`` starts SUMO with an argument list, steps it, and exchanges plain data:
-``snapshot()`` returns the subscribed vehicles' lane, position and speed; the command
-methods set speeds, request lane changes, add and remove vehicles. libsumo and TraCI
+A ``Session`` starts SUMO with an argument list (or attaches to a running one), steps it,
+and exchanges plain data: the vehicles on given lanes, one vehicle's position and speed;
+the command methods set speeds, request lane changes, add and remove vehicles. libsumo and TraCI
 expose the same API, so one code path serves both; the backend is an explicit argument.
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Container
-from dataclasses import dataclass
-
-import numpy as np
 
 _labels = itertools.count()
 
@@ -52,19 +48,6 @@ def sumo_version() -> str:
     return getattr(sumolib, "__version__", "unknown")
 
 
-@dataclass
-class LaneState:
-    """Vehicles on a group of lanes after a step, as parallel sequences."""
-
-    ids: list[str]
-    counts: list[int]
-    """How many of ``ids`` are on each requested lane, in order."""
-    pos: np.ndarray
-    """Lane position of the front bumper [m]."""
-    speed: np.ndarray
-    """Speed [m/s]."""
-
-
 class Session:
     """A running SUMO simulation driven over libsumo or TraCI."""
 
@@ -87,11 +70,7 @@ class Session:
         except Exception as err:  # noqa: BLE001 - SUMO raises several unrelated types
             raise SumoError(f"start: SUMO did not start ({err}); command: {' '.join(cmd)}") from err
         self._open = True
-        vehicle = self._api.vehicle
-        # libsumo's Python wrappers add a call layer per value; use the compiled functions
-        raw = getattr(module, "_libsumo", None) if backend == "libsumo" else None
-        self._get_pos = getattr(raw, "vehicle_getLanePosition", vehicle.getLanePosition)
-        self._get_speed = getattr(raw, "vehicle_getSpeed", vehicle.getSpeed)
+        self._bind(module)
 
     @classmethod
     def attach(cls, api, backend: str | None = None) -> Session:
@@ -104,11 +83,28 @@ class Session:
         self._tc = _constants()
         self._api = api
         self._open = False
-        vehicle = api.vehicle
-        raw = getattr(api, "_libsumo", None) if backend == "libsumo" else None
-        self._get_pos = getattr(raw, "vehicle_getLanePosition", vehicle.getLanePosition)
-        self._get_speed = getattr(raw, "vehicle_getSpeed", vehicle.getSpeed)
+        self._bind(api)
         return self
+
+    def _bind(self, module) -> None:
+        """The per-step calls, bound once. libsumo's Python wrappers add a call layer per
+        value; its compiled functions are used directly."""
+        api = self._api
+        raw = getattr(module, "_libsumo", None) if self.backend == "libsumo" else None
+
+        def pick(name: str, fallback):
+            return getattr(raw, name, fallback)
+
+        self._get_pos = pick("vehicle_getLanePosition", api.vehicle.getLanePosition)
+        self._get_speed = pick("vehicle_getSpeed", api.vehicle.getSpeed)
+        self._get_lane = pick("vehicle_getLaneID", api.vehicle.getLaneID)
+        self._set_speed = pick("vehicle_setSpeed", api.vehicle.setSpeed)
+        self._get_lane_ids = pick("lane_getLastStepVehicleIDs", api.lane.getLastStepVehicleIDs)
+        self._get_time = pick("simulation_getTime", api.simulation.getTime)
+        self._get_departed = pick("simulation_getDepartedIDList", api.simulation.getDepartedIDList)
+        self._get_arrived = pick("simulation_getArrivedIDList", api.simulation.getArrivedIDList)
+        self._by_subscription = self.backend != "libsumo"
+        self._results = None
 
     @property
     def api(self):
@@ -120,13 +116,13 @@ class Session:
         self._api.simulationStep()
 
     def time(self) -> float:
-        return self._api.simulation.getTime()
+        return self._get_time()
 
     def departed(self) -> tuple[str, ...]:
-        return tuple(self._api.simulation.getDepartedIDList())
+        return tuple(self._get_departed())
 
     def arrived(self) -> tuple[str, ...]:
-        return tuple(self._api.simulation.getArrivedIDList())
+        return tuple(self._get_arrived())
 
     # --- vehicles -------------------------------------------------------------------
     def vehicle_type(self, vid: str) -> str:
@@ -141,50 +137,44 @@ class Session:
         if self.backend != "libsumo":
             vehicle.subscribe(vid, (self._tc.VAR_LANEPOSITION, self._tc.VAR_SPEED))
 
-    def read_lanes(self, lanes: tuple[str, ...], skip_front: Container[str] = ()) -> LaneState:
-        """Every vehicle on ``lanes``, lane by lane from upstream, with lane position and speed.
+    def refresh(self) -> None:
+        """Start the reads of a new step (TraCI: the subscription results are fetched anew)."""
+        self._results = None
 
-        Vehicles at the very front of the last lanes that are in ``skip_front`` are left
-        out, all but the hindmost of them. libsumo is read with direct getters (in-process,
-        cheaper than subscriptions); TraCI with the vehicle subscriptions made by
-        :meth:`take_control` (one message per step instead of one per value). Both return
-        the same numbers in the same order.
-        """
-        get_ids = self._api.lane.getLastStepVehicleIDs
+    def lane_vehicles(self, lanes: tuple[str, ...]) -> tuple[list[str], list[int]]:
+        """Every vehicle on ``lanes``, lane by lane from upstream (each lane's from its start),
+        and how many are on each lane."""
+        get_ids = self._get_lane_ids
         ids: list[str] = []
         counts = []
         for lane in lanes:
             on_lane = get_ids(lane)
             ids.extend(on_lane)
             counts.append(len(on_lane))
-        n = len(ids)
-        if skip_front:
-            k = 0
-            while k < n and ids[n - 1 - k] in skip_front:
-                k += 1
-            drop = max(k - 1, 0)
-            n -= drop
-            del ids[n:]
-            j = len(counts) - 1
-            while drop:
-                cut = min(counts[j], drop)
-                counts[j] -= cut
-                drop -= cut
-                j -= 1
-        if self.backend == "libsumo":
-            pos = np.fromiter(map(self._get_pos, ids), float, n)
-            speed = np.fromiter(map(self._get_speed, ids), float, n)
-        else:
-            tc = self._tc
-            results = self._api.vehicle.getAllSubscriptionResults()
-            pos = np.fromiter((results[v][tc.VAR_LANEPOSITION] for v in ids), float, n)
-            speed = np.fromiter((results[v][tc.VAR_SPEED] for v in ids), float, n)
-        return LaneState(ids, counts, pos, speed)
+        return ids, counts
+
+    def position(self, vid: str) -> float:
+        """Lane position of the front bumper [m] (libsumo: a direct getter, in-process and
+        cheaper than subscriptions; TraCI: the subscription made by :meth:`take_control`,
+        one message per step for all vehicles)."""
+        if self._by_subscription:
+            return self._subscribed(vid)[self._tc.VAR_LANEPOSITION]
+        return self._get_pos(vid)
+
+    def speed(self, vid: str) -> float:
+        """Speed [m/s], read like :meth:`position`."""
+        if self._by_subscription:
+            return self._subscribed(vid)[self._tc.VAR_SPEED]
+        return self._get_speed(vid)
+
+    def _subscribed(self, vid: str) -> dict:
+        if self._results is None:
+            self._results = self._api.vehicle.getAllSubscriptionResults()
+        return self._results[vid]
 
     def vehicle_state(self, vid: str) -> tuple[str, float, float]:
         """Lane ID, lane position and speed of one vehicle."""
-        vehicle = self._api.vehicle
-        return vehicle.getLaneID(vid), self._get_pos(vid), self._get_speed(vid)
+        return self._get_lane(vid), self._get_pos(vid), self._get_speed(vid)
 
     def stop_at(self, vid: str, lane: str, pos: float) -> None:
         """Make a vehicle stop with its front at ``pos`` on ``lane`` until :meth:`resume`."""
@@ -209,7 +199,7 @@ class Session:
         self._api.vehicle.resume(vid)
 
     def set_speed(self, vid: str, speed: float) -> None:
-        self._api.vehicle.setSpeed(vid, float(speed))
+        self._set_speed(vid, float(speed))
 
     def change_lane(self, vid: str, lane_index: int, duration: float) -> None:
         self._api.vehicle.changeLane(vid, lane_index, duration)

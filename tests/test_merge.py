@@ -116,6 +116,37 @@ def test_minimal_gap_admits_a_release_window_at_any_t_v():
     assert not any(release_pair(*_pair(xb, spacing - 9.0), X_G, P) is not None for xb in np.arange(-1000.0, 0.0, 0.5))
 
 
+def _release_pairs_by_definition(x, v, p):
+    """Every pair (b = i, a = i + 1) with x_b < 0 that satisfies Eqs. (9)-(11), all at once."""
+    t_m = hold_time(X_G, p)
+    v_m0 = p.a_max * t_m
+    x_b, v_b, x_a, v_a = x[:-1], v[:-1], x[1:], v[1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_a, t_b = -x_a / v_a, -x_b / v_b
+        ok = (x_b < 0) & (x_a >= x_b + 2.0 * (p.h * v_b + p.D)) & (v_a > 0) & (v_b > 0)
+        ok &= (t_a < t_m) & (t_m < t_b)
+        ok &= t_m > t_a + p.D / v_a + (p.h + p.t_v) * v_m0 / v_a - p.t_v
+        ok &= t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b
+    return np.flatnonzero(ok)
+
+
+def test_release_pair_agrees_with_the_rule_applied_to_every_pair_at_once():
+    """The scan from the merge region upstream (stopping at the first hit) finds the same
+    pair as Eqs. (8)-(11) evaluated for all pairs, on random line-ups with stopped vehicles."""
+    rng = np.random.default_rng(3)
+    found = 0
+    for _ in range(2000):
+        n = int(rng.integers(0, 12))
+        x = np.sort(rng.uniform(-1200.0, 300.0, n))
+        v = rng.choice([0.0, 20.0, 38.0], n, p=[0.1, 0.2, 0.7])
+        p = ModelParams(t_v=float(rng.choice([0.0, 2.5])))
+        hits = _release_pairs_by_definition(x, v, p)
+        expected = int(hits[-1]) if hits.size else None
+        assert release_pair(list(x), list(v), X_G, p) == expected
+        found += expected is not None
+    assert found > 50
+
+
 def test_approach_acceleration_follows_eq_12():
     assert approach_demand(0.0, 30.0, P) == P.a_max
     assert approach_demand(29.0, 30.0, P) == pytest.approx(1.0)

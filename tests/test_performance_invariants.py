@@ -37,7 +37,7 @@ def test_skipping_settled_vehicles_gives_bit_identical_results(tmp_path):
     full_metrics = collect_metrics(s, tmp_path / "b", full)
     assert fast_metrics == full_metrics
     assert fast.events == full.events
-    assert fast._settled, "some vehicles should have settled downstream"
+    assert fast.updates < 0.2 * full.updates, "most AV updates are no-ops and should be skipped"
 
 
 def golden_metrics(out: Path) -> dict:

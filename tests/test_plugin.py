@@ -144,3 +144,25 @@ def test_the_same_corridor_runs_over_traci_with_identical_merges(tmp_path):
         results[name] = (ctrl.site_metrics(150.0), ctrl.lane_metrics(150.0), ctrl.events)
     assert results["libsumo"] == results["traci"]
     assert sum(m["merges"] for m in results["traci"][0].values()) >= 2
+
+
+def test_skipping_settled_vehicles_is_exact_on_a_corridor_with_two_ramps_and_junctions(libsumo_corridor):
+    """The corridor has internal junction lanes in its AV lane and two sites, with the ramp
+    vehicles of the user's own demand: reading and computing every AV every step must give
+    the same events and sums as skipping the settled ones."""
+    from sumo_hov.controller import HovController
+
+    results = []
+    for skip in (True, False):
+        api = libsumo_corridor(duration=300.0)
+        ctrl = attach(api, corridor_net.lane_ids("left")["av_lanes"], corridor_net.sites("left"), av_types=("cav",))
+        ctrl = HovController(
+            ctrl.session, [s.site for s in ctrl.sites], ctrl.p, ctrl.dt, av_types=("cav", "cav_ramp"), skip_settled=skip
+        )
+        _run(api, ctrl, 300.0, check_lanes=False)
+        results.append((ctrl.events, ctrl.lane_metrics(), ctrl.site_metrics(), ctrl.updates))
+        api.close()
+    (events, lane, sites, fast_updates), (events_full, lane_full, sites_full, full_updates) = results
+    assert events == events_full and lane == lane_full and sites == sites_full
+    assert len(events) > 10
+    assert fast_updates < 0.5 * full_updates
