@@ -8,9 +8,10 @@ Runs, on the same generated files of the scenario (default: the embedded default
   (b) sumo-hov on libsumo;
   (c) sumo-hov on TraCI.
 Each is a fresh child process; wall time, CPU time (child and its waited-for children)
-and peak RSS come from ``os.wait4``. Medians over ``--repeat`` runs are printed with
-microseconds per vehicle-step (vehicle-steps from SUMO's tripinfo, unfinished trips
-included) and the ratios b/a and c/b.
+and peak RSS come from ``os.wait4``. The cases run in ``--repeat`` rounds of (a, b, c), so
+that a slow spell of a shared machine slows every case alike; medians are printed with
+the fastest wall time, microseconds per vehicle-step (vehicle-steps from SUMO's tripinfo,
+unfinished trips included), and the ratios b/a and c/b of the medians and of each round.
 """
 
 from __future__ import annotations
@@ -76,19 +77,31 @@ def measure(scenario: Scenario, folder: Path, repeat: int, traci: bool = True) -
     }
     if not traci:
         del cases["c_traci"]
+    # rounds of (a, b, c): a slow spell of the machine then hits every case alike
+    runs: dict[str, list[dict[str, float]]] = {name: [] for name in cases}
+    for _ in range(repeat):
+        for name, cmd in cases.items():
+            runs[name].append(timed(cmd))
     out = {}
-    for name, cmd in cases.items():
-        runs = [timed(cmd) for _ in range(repeat)]
-        row = {key: statistics.median(r[key] for r in runs) for key in runs[0]}
+    for name, rows in runs.items():
+        row = {key: statistics.median(r[key] for r in rows) for key in rows[0]}
+        row["wall_min_s"] = min(r["wall_s"] for r in rows)
         trip_dir = plain if name.startswith("a") else hov
         steps = vehicle_steps(trip_dir / "tripinfo.xml", scenario.run.step_length)
         row["us_per_vehicle_step"] = 1e6 * row["wall_s"] / steps
         out[name] = row
         print(
-            f"{name:14s} wall {row['wall_s']:7.2f} s  cpu {row['cpu_s']:7.2f} s  "
+            f"{name:14s} wall {row['wall_s']:7.2f} s (min {row['wall_min_s']:6.2f})  cpu {row['cpu_s']:7.2f} s  "
             f"peak RSS {row['peak_rss_mb']:7.1f} MB  {row['us_per_vehicle_step']:6.2f} us/vehicle-step",
             flush=True,
         )
+    out["round_ratios"] = {
+        "b/a": [b["wall_s"] / a["wall_s"] for a, b in zip(runs["a_plain_sumo"], runs["b_libsumo"], strict=True)]
+    }
+    if "c_traci" in runs:
+        out["round_ratios"]["c/b"] = [
+            c["wall_s"] / b["wall_s"] for b, c in zip(runs["b_libsumo"], runs["c_traci"], strict=True)
+        ]
     return out
 
 
@@ -106,9 +119,17 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         res = measure(scenario, Path(tmp), args.repeat, traci=not args.skip_traci)
     a, b = res["a_plain_sumo"], res["b_libsumo"]
-    print(f"b/a (libsumo / plain sumo) = {b['wall_s'] / a['wall_s']:.2f}")
+    ratios = res["round_ratios"]
+    ba = ratios["b/a"]
+    print(
+        f"b/a (libsumo / plain sumo) = {b['wall_s'] / a['wall_s']:.2f} (medians); "
+        f"per round: median {statistics.median(ba):.2f}, range {min(ba):.2f}-{max(ba):.2f}"
+    )
     if "c_traci" in res:
-        print(f"c/b (traci / libsumo)      = {res['c_traci']['wall_s'] / b['wall_s']:.2f}")
+        print(
+            f"c/b (traci / libsumo)      = {res['c_traci']['wall_s'] / b['wall_s']:.2f} (medians); "
+            f"per round: median {statistics.median(ratios['c/b']):.2f}"
+        )
     if args.json:
         Path(args.json).write_text(json.dumps({"duration_s": args.duration, "repeat": args.repeat, **res}, indent=2))
 

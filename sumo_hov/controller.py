@@ -107,6 +107,13 @@ SUMO's positions (~1e-13 m x alpha/h), far below the 5e-8 at which a demand coul
 a speed by SPEED_SNAP in one step."""
 
 
+def _sum(values: list[float]) -> float:
+    """The sum numpy's reduction gives (the reference's order), without numpy for 1 or 2."""
+    if len(values) <= 2:
+        return values[0] + values[1] if len(values) == 2 else values[0]
+    return float(np.sum(values))
+
+
 class SiteLogic:
     """The ramp queue, release, merge gate and Appendix A of one merge site (Eqs. 4, 8-16).
 
@@ -532,9 +539,9 @@ class HovController:
         up = [a * a for a in acc if a > 0]
         down = [a * a for a in acc if a < 0]
         if up:
-            s.acc_sq += float(np.sum(up)) * dt  # numpy's pairwise sum, as in the reference
+            s.acc_sq += _sum(up) * dt
         if down:
-            s.dec_sq += float(np.sum(down)) * dt
+            s.dec_sq += _sum(down) * dt
         lowest = min(acc)
         if all(a == a for a in acc):  # numpy's min (the reference) is nan if any is nan
             s.max_decel = max(s.max_decel, -lowest)

@@ -57,3 +57,32 @@ if __name__ == "__main__":
 
     with tempfile.TemporaryDirectory() as tmp:
         GOLDEN.write_text(json.dumps(golden_metrics(Path(tmp)), indent=2) + "\n")
+
+
+def test_sumo_drives_exactly_the_commanded_speed_under_speed_mode_0(tmp_path):
+    """What skipping settled AVs relies on: with speed mode 0, SUMO drives the commanded
+    speed bit for bit until the next command, even above the lane's speed limit and the
+    vehicle's own maxSpeed (a user's corridor may have either below v_max)."""
+    from sumo_hov.sim import Session
+
+    s = Scenario().with_values({"duration": 60.0})
+    _, cfg = prepare(s, tmp_path)
+    with Session(["-c", str(cfg)]) as session:
+        api = session.api
+        api.lane.setMaxSpeed("merge_2", 20.0)
+        commanded: dict[str, float] = {}
+        checked = 0
+        for _ in range(600):
+            session.step()
+            for lane in ("up_2", "merge_2", "down_2"):
+                for vid in api.lane.getLastStepVehicleIDs(lane):
+                    if vid in commanded:  # commanded at an earlier step
+                        assert session.speed(vid) == commanded[vid]
+                        checked += 1
+            for vid in session.departed():
+                session.take_control(vid)
+                api.vehicle.setMaxSpeed(vid, 30.0)
+                commanded[vid] = 37.123456789
+                session.set_speed(vid, commanded[vid])
+        assert checked > 1000
+        assert any(api.lane.getLastStepVehicleIDs("merge_2")), "some vehicles should be on the limited lane"
