@@ -432,7 +432,6 @@ class HovController:
 
     def _read(self) -> _View:
         ids, counts = self.session.lane_vehicles(self._av_lanes)
-        ids = tuple(ids)
         if ids != self._ids:
             if self._foreign and not self._foreign.isdisjoint(ids):
                 intruder = sorted(self._foreign.intersection(ids))[0]
@@ -475,11 +474,13 @@ class HovController:
         spacing or more behind a leader that does too: its update is exactly a no-op."""
         p, ids, index, state, active = self.p, view.ids, view.index, self._state, self._active
         n = len(ids)
+        if self._skip_settled and not (view.active_ids or self._overrides or self._any_episode()):
+            for site in self.sites:  # the whole AV lane is settled (most steps)
+                site.command()
+            return
         overrides = {index[vid]: demand for vid, demand in self._overrides.items() if vid in index}
         braking = {index[b] for site in self.sites for b in site.braking()}
-        if self._skip_settled and not (view.active_ids or overrides or braking):
-            todo = ()  # the whole AV lane is settled (most steps)
-        elif self._skip_settled:
+        if self._skip_settled:
             todo = {index[vid] for vid in view.active_ids}
             todo.update([i - 1 for i in todo if i > 0])
             todo.update(overrides)
@@ -532,6 +533,9 @@ class HovController:
             self._add_accelerations(acc)
         for site in self.sites:
             site.command()
+
+    def _any_episode(self) -> bool:
+        return any(site.episodes for site in self.sites)
 
     def _add_accelerations(self, acc: list[float]) -> None:
         """Eqs. (6)-(7) integrands of one step, and the largest deceleration."""
@@ -641,14 +645,31 @@ class _View:
 
     def upstream_of(self, s0: float) -> tuple[list[float], list[float]]:
         """x = s - s0 and speeds of the vehicles upstream of s0, and of the first at or past it."""
-        xs, vs = [], []
-        x_of, v_of = self.x, self.v
-        for i in range(len(self.ids)):
-            x = x_of(i) - s0
+        # read lane by lane in bulk up to the first lane whose last vehicle is at or past s0
+        cache, ids, first = self._x, self.ids, 0
+        for count, offset in zip(self._counts, self._offsets, strict=True):
+            last = first + count
+            missing = [i for i in range(first, last) if i not in cache]
+            if missing:
+                pos = self._session.positions([ids[i] for i in missing])
+                cache.update(zip(missing, [p + offset for p in pos], strict=True))
+            if count and cache[last - 1] >= s0:
+                break
+            first = last
+        xs = []
+        for i in range(len(ids)):
+            x = cache[i] - s0
             xs.append(x)
-            vs.append(v_of(i))
             if x >= 0.0:
                 break
+        n = len(xs)
+        if self.active_ids is None:
+            return xs, [self.v(i) for i in range(n)]
+        vs = [self._v_max] * n  # settled vehicles cruise at v_max; read the active ones
+        for vid in self.active_ids:
+            i = self.index[vid]
+            if i < n:
+                vs[i] = self.v(i)
         return xs, vs
 
     def first_at_or_after(self, x: float, s0: float) -> int:

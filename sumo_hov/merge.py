@@ -59,17 +59,18 @@ def release_pair(x, v, hold_x: float, p: ModelParams) -> int | None:
     n_b = min(n_b, n - 1)
     t_m = hold_time(hold_x, p)
     v_m0 = p.a_max * t_m
+    h, d, t_v = p.h, p.D, p.t_v
     for i in range(n_b - 1, -1, -1):
-        x_b, v_b, x_a, v_a = float(x[i]), float(v[i]), float(x[i + 1]), float(v[i + 1])
-        if not x_a >= x_b + 2.0 * (p.h * v_b + p.D):  # Eq. (9): gaps between platoons
+        x_b, v_b, x_a, v_a = x[i], v[i], x[i + 1], v[i + 1]
+        if not x_a >= x_b + 2.0 * (h * v_b + d):  # Eq. (9): gaps between platoons
             continue
         if not (v_a > 0.0 and v_b > 0.0):  # a vehicle at rest never reaches x = 0 (t = inf)
             continue
         t_a, t_b = -x_a / v_a, -x_b / v_b
         if (
             t_a < t_m < t_b
-            and t_m > t_a + p.D / v_a + (p.h + p.t_v) * v_m0 / v_a - p.t_v  # Eq. (11a)
-            and t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b  # Eq. (11b)
+            and t_m > t_a + d / v_a + (h + t_v) * v_m0 / v_a - t_v  # Eq. (11a)
+            and t_m < t_b - d / v_b - h - t_v + t_v * v_m0 / v_b  # Eq. (11b)
         ):
             return i
     return None

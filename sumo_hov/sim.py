@@ -100,6 +100,7 @@ class Session:
         self._get_lane = pick("vehicle_getLaneID", api.vehicle.getLaneID)
         self._set_speed = pick("vehicle_setSpeed", api.vehicle.setSpeed)
         self._get_lane_ids = pick("lane_getLastStepVehicleIDs", api.lane.getLastStepVehicleIDs)
+        self._step = (lambda: raw.simulation_step(0.0)) if raw is not None else api.simulationStep
         self._get_time = pick("simulation_getTime", api.simulation.getTime)
         self._get_departed = pick("simulation_getDepartedIDList", api.simulation.getDepartedIDList)
         self._get_arrived = pick("simulation_getArrivedIDList", api.simulation.getArrivedIDList)
@@ -113,7 +114,7 @@ class Session:
 
     # --- time -----------------------------------------------------------------------
     def step(self) -> None:
-        self._api.simulationStep()
+        self._step()
 
     def time(self) -> float:
         return self._get_time()
@@ -141,17 +142,17 @@ class Session:
         """Start the reads of a new step (TraCI: the subscription results are fetched anew)."""
         self._results = None
 
-    def lane_vehicles(self, lanes: tuple[str, ...]) -> tuple[list[str], list[int]]:
+    def lane_vehicles(self, lanes: tuple[str, ...]) -> tuple[tuple[str, ...], list[int]]:
         """Every vehicle on ``lanes``, lane by lane from upstream (each lane's from its start),
         and how many are on each lane."""
-        get_ids = self._get_lane_ids
-        ids: list[str] = []
-        counts = []
-        for lane in lanes:
-            on_lane = get_ids(lane)
-            ids.extend(on_lane)
-            counts.append(len(on_lane))
-        return ids, counts
+        per_lane = [tuple(ids) for ids in map(self._get_lane_ids, lanes)]
+        return sum(per_lane, ()), [len(ids) for ids in per_lane]
+
+    def positions(self, vids) -> list[float]:
+        """Lane positions of several vehicles (see :meth:`position`)."""
+        if self._by_subscription:
+            return [self.position(vid) for vid in vids]
+        return list(map(self._get_pos, vids))
 
     def position(self, vid: str) -> float:
         """Lane position of the front bumper [m] (libsumo: a direct getter, in-process and
