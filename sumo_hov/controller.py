@@ -36,7 +36,10 @@ from sumo_hov.merge import (
     appendix_a_trigger,
     approach_demand,
     expected_entry_speed,
+    hold_time,
+    pair_releases,
     region_decision,
+    release_lookahead,
     release_pair,
 )
 from sumo_hov.sim import Session
@@ -133,6 +136,12 @@ class SiteLogic:
         self._placed = 0
         self._queue: list[tuple[str, float]] = []  # demand mode: (ramp vehicle, departure), in order
         self._v_m0 = expected_entry_speed(site.hold_x, self.p)
+        self._release_skip: tuple | None = None
+        """(decision ticks the cruising pairs cannot release, for which m, line-up, how many
+        vehicles were read, which of them were active)."""
+        self._t_m = hold_time(site.hold_x, self.p)
+        self._tick_advance = self.p.v_max * ctrl.dt * ctrl._every * (1.0 + 1e-9)
+        """Largest advance of a vehicle at v_max between two decision ticks [m]."""
         self.m: tuple[float, float] | None = None
         """(x_m, v_m) of the ramp vehicle this step, while it is on the ramp."""
         self.m_lane = ""
@@ -164,9 +173,8 @@ class SiteLogic:
         x_m, v_m = self.m
         if att.phase == "merging":
             raise RuntimeError(f"SUMO did not carry out the lane change of {att.vid} into the AV lane")
-        s0 = self.site.s0
         if att.phase == "waiting":
-            pair = release_pair(*view.upstream_of(s0), self.site.hold_x, self.p)
+            pair = self._release_pair(view, att)
             if pair is not None:
                 att.phase, att.release_at = "approach", t
                 self.stats.waits.append(t - att.head_at)
@@ -180,6 +188,42 @@ class SiteLogic:
             self.stats.entry_speeds.append(v_m)
         if att.phase == "region":
             self._region_tick(t, view, att, x_m, v_m, overrides)
+
+    def _release_pair(self, view: _View, att: Attempt) -> int | None:
+        """Eqs. (8)-(11) on the vehicles upstream of the merge region.
+
+        At a full evaluation, :func:`release_lookahead` tells for how many decision ticks
+        the pairs of vehicles cruising at v_max cannot release. Until then, and while the
+        line-up stays and no other vehicle there becomes active, only the pairs with a
+        vehicle that was active are evaluated (exactly); the others are known not to release.
+        """
+        skip = self._release_skip
+        if skip is not None:
+            ticks, vid, ids, n, watched = skip
+            if ticks > 0 and vid == att.vid and ids is view.ids and view.active_below(n) <= watched:
+                self._release_skip = (ticks - 1, vid, ids, n, watched)
+                return self._release_among(view, watched, n)
+            self._release_skip = None
+        xs, vs = view.upstream_of(self.site.s0)
+        pair = release_pair(xs, vs, self.site.hold_x, self.p)
+        if pair is None and view.active_ids is not None:
+            n = len(xs)
+            watched = view.active_below(n)
+            pairs = {j for i in watched for j in (i - 1, i)}
+            ahead = release_lookahead(xs, self.p.v_max, self.site.hold_x, self.p, leave_out=pairs)
+            ticks = int(min(ahead / self._tick_advance, 1e9))
+            if ticks > 0:
+                self._release_skip = (ticks, att.vid, view.ids, n, watched)
+        return pair
+
+    def _release_among(self, view: _View, watched: frozenset[int], n: int) -> int | None:
+        """The pair nearest the merge region, among those with a watched vehicle, that releases."""
+        s0, t_m, p = self.site.s0, self._t_m, self.p
+        for i in sorted({j for k in watched for j in (k - 1, k) if 0 <= j < n - 1}, reverse=True):
+            x_b = view.x(i) - s0
+            if x_b < 0.0 and pair_releases(x_b, view.v(i), view.x(i + 1) - s0, view.v(i + 1), t_m, p):
+                return i
+        return None
 
     def _region_tick(self, t, view: _View, att: Attempt, x_m: float, v_m: float, overrides) -> None:
         p, site = self.p, self.site
@@ -671,6 +715,13 @@ class _View:
             if i < n:
                 vs[i] = self.v(i)
         return xs, vs
+
+    def active_below(self, n: int) -> frozenset[int]:
+        """Indices of the active vehicles among the first ``n``."""
+        if self.active_ids is None:
+            return frozenset(range(min(n, len(self.ids))))
+        index = self.index
+        return frozenset(i for i in map(index.__getitem__, self.active_ids) if i < n)
 
     def first_at_or_after(self, x: float, s0: float) -> int:
         """Index of the first vehicle with s - s0 >= x (len(ids) if none), by bisection."""

@@ -58,22 +58,68 @@ def release_pair(x, v, hold_x: float, p: ModelParams) -> int | None:
         n_b += 1
     n_b = min(n_b, n - 1)
     t_m = hold_time(hold_x, p)
-    v_m0 = p.a_max * t_m
-    h, d, t_v = p.h, p.D, p.t_v
     for i in range(n_b - 1, -1, -1):
-        x_b, v_b, x_a, v_a = x[i], v[i], x[i + 1], v[i + 1]
-        if not x_a >= x_b + 2.0 * (h * v_b + d):  # Eq. (9): gaps between platoons
-            continue
-        if not (v_a > 0.0 and v_b > 0.0):  # a vehicle at rest never reaches x = 0 (t = inf)
-            continue
-        t_a, t_b = -x_a / v_a, -x_b / v_b
-        if (
-            t_a < t_m < t_b
-            and t_m > t_a + d / v_a + (h + t_v) * v_m0 / v_a - t_v  # Eq. (11a)
-            and t_m < t_b - d / v_b - h - t_v + t_v * v_m0 / v_b  # Eq. (11b)
-        ):
+        if pair_releases(x[i], v[i], x[i + 1], v[i + 1], t_m, p):
             return i
     return None
+
+
+def pair_releases(x_b, v_b, x_a, v_a, t_m: float, p: ModelParams) -> bool:
+    """Eqs. (9)-(11) for one pair with x_b < 0: a wide gap whose a reaches x = 0 before m
+    could (t_m = T_m, Eq. 10c) and whose b after, with the margins of Eq. (11)."""
+    h, d, t_v = p.h, p.D, p.t_v
+    if not x_a >= x_b + 2.0 * (h * v_b + d):  # Eq. (9): gaps between platoons
+        return False
+    if not (v_a > 0.0 and v_b > 0.0):  # a vehicle at rest never reaches x = 0 (t = inf)
+        return False
+    v_m0 = p.a_max * t_m
+    t_a, t_b = -x_a / v_a, -x_b / v_b
+    return (
+        t_a < t_m < t_b
+        and t_m > t_a + d / v_a + (h + t_v) * v_m0 / v_a - t_v  # Eq. (11a)
+        and t_m < t_b - d / v_b - h - t_v + t_v * v_m0 / v_b  # Eq. (11b)
+    )
+
+
+def release_lookahead(x, v_max: float, hold_x: float, p: ModelParams, margin: float = 0.01, leave_out=()) -> float:
+    """How far a line-up cruising at v_max can advance before Eqs. (8)-(11) could release.
+
+    ``x`` is sorted as for :func:`release_pair`, every vehicle at exactly v_max. Returns a
+    distance d such that, while every vehicle advances by less than d (all at v_max, the
+    line-up unchanged), :func:`release_pair` finds no pair; 0 if a pair qualifies now or
+    within ``margin`` [m] (which absorbs rounding), inf if no pair can ever qualify.
+
+    At constant speed a pair's spacing is fixed, its b side of Eqs. (10)-(11) (t_m < t_b,
+    Eq. 11b) only worsens as b advances, and its a side (t_a < t_m, Eq. 11a) holds once x_a
+    passes one threshold; so only pairs with a wide gap and their b side open count, each by
+    its distance to that threshold. Pairs (by the index of b) in ``leave_out`` are not
+    considered (their vehicles do not cruise: the caller evaluates them itself).
+    """
+    n = len(x)
+    n_b = 0
+    while n_b < n and x[n_b] < 0.0:
+        n_b += 1
+    n_b = min(n_b, n - 1)
+    t_m = hold_time(hold_x, p)
+    v_m0 = p.a_max * t_m
+    h, d, t_v, v = p.h, p.D, p.t_v, v_max
+    x_star = max(-v * t_m, -v * (t_m - d / v - (h + t_v) * v_m0 / v + t_v))  # a side of (10), (11a)
+    wide = 2.0 * (h * v + d)
+    best = math.inf
+    for i in range(n_b):
+        if i in leave_out:
+            continue
+        x_b, x_a = x[i], x[i + 1]
+        if x_a < x_b + wide - margin:  # Eq. (9) fails, and keeps failing
+            continue
+        t_b = -x_b / v
+        if not (t_m < t_b and t_m < t_b - d / v - h - t_v + t_v * v_m0 / v):  # b side closed for good
+            continue
+        ahead = x_star - x_a - margin
+        if ahead <= 0.0:
+            return 0.0
+        best = min(best, ahead)
+    return best
 
 
 def approach_demand(v_m, v_m0: float, p: ModelParams):

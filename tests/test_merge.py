@@ -16,6 +16,7 @@ from sumo_hov.merge import (
     hold_time,
     min_merge_spacing,
     region_decision,
+    release_lookahead,
     release_pair,
     s_a,
     s_b,
@@ -145,6 +146,26 @@ def test_release_pair_agrees_with_the_rule_applied_to_every_pair_at_once():
         assert release_pair(list(x), list(v), X_G, p) == expected
         found += expected is not None
     assert found > 50
+
+
+def test_release_lookahead_is_a_distance_the_line_up_can_advance_without_a_release():
+    """While a line-up cruising at v_max advances by less than the lookahead, no pair
+    qualifies; a line-up that releases now has none; and the others have one worth having."""
+    rng = np.random.default_rng(4)
+    aheads = []
+    for _ in range(300):
+        n = int(rng.integers(2, 10))
+        x = np.sort(rng.uniform(-1500.0, 200.0, n))
+        p = ModelParams(t_v=float(rng.choice([0.0, 2.5, 4.0])))
+        ahead = release_lookahead(list(x), 38.0, X_G, p)
+        v = [38.0] * n
+        if release_pair(list(x), v, X_G, p) is not None:
+            assert ahead == 0.0
+            continue
+        for shift in np.arange(0.0, min(ahead, 2000.0), 0.25):
+            assert release_pair(list(x + shift), v, X_G, p) is None, (list(x), shift, ahead)
+        aheads.append(ahead)
+    assert len(aheads) > 100 and min(aheads) > 0.0 and np.median(aheads) > 20.0
 
 
 def test_approach_acceleration_follows_eq_12():
