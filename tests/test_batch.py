@@ -198,7 +198,9 @@ def test_a_failing_run_is_recorded_and_the_rest_complete(tmp_path, monkeypatch):
 
 @pytest.mark.sumo
 def test_a_run_over_the_time_limit_is_recorded_as_failed(tmp_path):
-    sweep = load_sweep(_write(tmp_path, SMALL.replace("[set]", "timeout_s = 0.5\n[set]")))
+    # 2,000 simulated seconds take several seconds of wall time: far over the limit
+    slow = SMALL.replace("[set]", "timeout_s = 0.5\n[set]").replace("duration = 40.0", "duration = 2000.0")
+    sweep = load_sweep(_write(tmp_path, slow))
     counts = run_sweep(sweep, tmp_path / "out", jobs=2, progress=False)
     assert counts["failed"] == 4
     results = pd.read_parquet(tmp_path / "out" / RESULTS)
