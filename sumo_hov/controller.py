@@ -403,6 +403,13 @@ class HovController:
         # exactly until its leader is active, so it is neither read nor computed
         self._active: set[str] = set()
         self._skip_settled = skip_settled
+        self._getters = session.getters()
+        # the line-up changes only by departures, arrivals, merges, and vehicles driving on
+        # from lanes outside the AV lane: when none of these happened, the per-lane counts
+        # tell all (vehicles keep their order along the lanes)
+        self._entry_lanes = session.entry_lanes(self._av_lanes)
+        self._entered: tuple = ()
+        self._lineup_may_change = True
         self.updates = 0
         """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
         self._steps = 0
@@ -444,7 +451,9 @@ class HovController:
         return _Listener()
 
     def _register(self, t: float) -> None:
-        for vid in self.session.departed():
+        departed, arrived = self.session.departed(), self.session.arrived()
+        self._lineup_may_change = bool(departed or arrived)
+        for vid in departed:
             vtype = self.session.vehicle_type(vid)
             self.departed_by_type[vtype] = self.departed_by_type.get(vtype, 0) + 1
             if vtype in self._ramp_types and self._register_ramp(vid, vtype, t):
@@ -459,7 +468,7 @@ class HovController:
                         att.head_at = t
                         att.phase = "waiting"
                         self._ramp_state[vid] = [0.0, np.nan, np.nan]
-        for vid in self.session.arrived():
+        for vid in arrived:
             self._foreign.discard(vid)
             for logic in self._demand_sites:
                 logic.forget(vid)
@@ -475,14 +484,27 @@ class HovController:
         return False
 
     def _read(self) -> _View:
-        ids, counts = self.session.lane_vehicles(self._av_lanes)
+        session, lanes = self.session, self._av_lanes
+        counts = session.lane_counts(lanes)
+        entered = tuple(map(session.lane_ids, self._entry_lanes))
+        if (
+            not self._skip_settled
+            or self._lineup_may_change
+            or entered != self._entered
+            or sum(counts) != len(self._ids)
+            or any(site.attempt is not None and site.attempt.phase == "merging" for site in self.sites)
+        ):
+            ids, counts = session.lane_vehicles(lanes)
+        else:
+            ids = self._ids
+        self._entered = entered
         if ids != self._ids:
             if self._foreign and not self._foreign.isdisjoint(ids):
                 intruder = sorted(self._foreign.intersection(ids))[0]
                 raise RuntimeError(f"vehicle {intruder!r}, not an AV, is on the AV lane: restrict its permissions")
             self._realign(ids)
         active = set(self._active) if self._skip_settled else None
-        view = _View(self._ids, self._index, counts, self._av_offsets, self.session, self.p.v_max, active)
+        view = _View(self._ids, self._index, counts, self._av_offsets, self._getters, self.p.v_max, active)
         for site in self.sites:
             site.read_m()
             if site.m is not None:  # its speed, for Eqs. (6)-(7) once it is on the AV lane
@@ -535,12 +557,13 @@ class HovController:
         alpha_h, d, h, k, xi, d_max, a_max = p.alpha / p.h, p.D, p.h, p.k, p.xi, p.d_max, p.a_max
         v_max, dt, decay, length, d_prime = p.v_max, self.dt, self._decay, p.vehicle_length, self._d_prime
         v_lo, v_hi = -_TOL, v_max + _TOL
-        stats, set_speed = self.stats, self.session.set_speed
+        stats, set_speed = self.stats, self._getters[2]
+        x_of, v_of = view.x, view.v
         acc = []
         for i in todo:
             vid = ids[i]
             st = state[vid]
-            x, v, a = view.x(i), view.v(i), st[0]
+            x, v, a = x_of(i), v_of(i), st[0]
             # measure (Eqs. 6-7 and the safety checks)
             if st[2] is not None and v != st[2]:
                 acc.append((v - st[2]) / dt)
@@ -549,8 +572,8 @@ class HovController:
                 stats.speed_violations += 1
             # command: Eq. (1), the same expression as acc.acc_demand, in floats
             if i + 1 < n:
-                x_lead = view.x(i + 1)
-                a_des = alpha_h * (x_lead - x - d - h * v) + k * (view.v(i + 1) - v) - xi * a
+                x_lead = x_of(i + 1)
+                a_des = alpha_h * (x_lead - x - d - h * v) + k * (v_of(i + 1) - v) - xi * a
                 gap = (x_lead - x) - length
                 if gap < stats.min_gap:
                     stats.min_gap = gap
@@ -559,9 +582,9 @@ class HovController:
             else:
                 a_des = np.inf  # free road
             a_des = min(max(a_des, -d_max), a_max)  # Eq. (3a)
-            if i in overrides:
+            if overrides and i in overrides:
                 a_des = min(a_des, overrides[i])
-            if i in braking:
+            if braking and i in braking:
                 a_des = -d_prime
             v_new, a_real = vehicle_step(v, a, a_des, dt, decay, v_max)  # Eqs. (2), (3b)
             st[0] = a_real
@@ -652,9 +675,9 @@ class _View:
     on first use, each vehicle's s and speed. A vehicle that is not active cruises at
     exactly v_max, so its speed needs no read."""
 
-    __slots__ = ("ids", "index", "active_ids", "_counts", "_offsets", "_x", "_v", "_session", "_v_max")
+    __slots__ = ("ids", "index", "active_ids", "_counts", "_offsets", "_x", "_v", "_position", "_speed", "_v_max")
 
-    def __init__(self, ids, index, counts, offsets, session: Session, v_max: float, active_ids=None):
+    def __init__(self, ids, index, counts, offsets, getters, v_max: float, active_ids=None):
         self.ids: tuple[str, ...] = ids
         self.index: dict[str, int] = index
         self.active_ids: set[str] | None = active_ids
@@ -663,7 +686,7 @@ class _View:
         self._offsets = offsets
         self._x: dict[int, float] = {}
         self._v: dict[int, float] = {}
-        self._session = session
+        self._position, self._speed = getters[0], getters[1]
         self._v_max = v_max
 
     def x(self, i: int) -> float:
@@ -674,7 +697,7 @@ class _View:
             while i >= first:
                 lane += 1
                 first += self._counts[lane]
-            x = self._x[i] = self._session.position(self.ids[i]) + self._offsets[lane]
+            x = self._x[i] = self._position(self.ids[i]) + self._offsets[lane]
         return x
 
     def v(self, i: int) -> float:
@@ -684,7 +707,7 @@ class _View:
             vid = self.ids[i]
             if self.active_ids is not None and vid not in self.active_ids:
                 return self._v_max  # settled: it cruises at exactly v_max
-            v = self._v[i] = self._session.speed(vid)
+            v = self._v[i] = self._speed(vid)
         return v
 
     def upstream_of(self, s0: float) -> tuple[list[float], list[float]]:
@@ -695,7 +718,7 @@ class _View:
             last = first + count
             missing = [i for i in range(first, last) if i not in cache]
             if missing:
-                pos = self._session.positions([ids[i] for i in missing])
+                pos = map(self._position, [ids[i] for i in missing])
                 cache.update(zip(missing, [p + offset for p in pos], strict=True))
             if count and cache[last - 1] >= s0:
                 break

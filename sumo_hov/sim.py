@@ -9,6 +9,7 @@ expose the same API, so one code path serves both; the backend is an explicit ar
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 
 _labels = itertools.count()
 
@@ -100,6 +101,7 @@ class Session:
         self._get_lane = pick("vehicle_getLaneID", api.vehicle.getLaneID)
         self._set_speed = pick("vehicle_setSpeed", api.vehicle.setSpeed)
         self._get_lane_ids = pick("lane_getLastStepVehicleIDs", api.lane.getLastStepVehicleIDs)
+        self._get_lane_count = pick("lane_getLastStepVehicleNumber", api.lane.getLastStepVehicleNumber)
         self._step = (lambda: raw.simulation_step(0.0)) if raw is not None else api.simulationStep
         self._get_time = pick("simulation_getTime", api.simulation.getTime)
         self._get_departed = pick("simulation_getDepartedIDList", api.simulation.getDepartedIDList)
@@ -148,11 +150,23 @@ class Session:
         per_lane = [tuple(ids) for ids in map(self._get_lane_ids, lanes)]
         return sum(per_lane, ()), [len(ids) for ids in per_lane]
 
-    def positions(self, vids) -> list[float]:
-        """Lane positions of several vehicles (see :meth:`position`)."""
-        if self._by_subscription:
-            return [self.position(vid) for vid in vids]
-        return list(map(self._get_pos, vids))
+    def lane_counts(self, lanes: tuple[str, ...]) -> list[int]:
+        """How many vehicles are on each of ``lanes`` (cheaper than their IDs)."""
+        return list(map(self._get_lane_count, lanes))
+
+    def lane_ids(self, lane: str) -> tuple[str, ...]:
+        """The vehicles on one lane, from its start."""
+        return tuple(self._get_lane_ids(lane))
+
+    def entry_lanes(self, lanes: tuple[str, ...]) -> tuple[str, ...]:
+        """Those of ``lanes`` that a vehicle can drive onto from a lane that is not one of
+        them (by the network's connections, junction internal lanes included)."""
+        path = set(lanes)
+        entered = set()
+        for lane in self._api.lane.getIDList():
+            if lane not in path:
+                entered.update(link[0] for link in self._api.lane.getLinks(lane) if link[0] in path)
+        return tuple(lane for lane in lanes if lane in entered)
 
     def position(self, vid: str) -> float:
         """Lane position of the front bumper [m] (libsumo: a direct getter, in-process and
@@ -167,6 +181,13 @@ class Session:
         if self._by_subscription:
             return self._subscribed(vid)[self._tc.VAR_SPEED]
         return self._get_speed(vid)
+
+    def getters(self) -> tuple[Callable[[str], float], Callable[[str], float], Callable[[str, float], None]]:
+        """The cheapest (position, speed, set_speed) callables for the per-step loop: libsumo's
+        compiled functions, or this session's methods over TraCI. Valid for the session's life."""
+        if self._by_subscription:
+            return self.position, self.speed, self.set_speed
+        return self._get_pos, self._get_speed, self._set_speed
 
     def _subscribed(self, vid: str) -> dict:
         if self._results is None:

@@ -1,6 +1,7 @@
 """The controller attached to a corridor it did not generate: two curved ramps, own IDs."""
 
 import contextlib
+import json
 import sys
 from pathlib import Path
 
@@ -146,23 +147,32 @@ def test_the_same_corridor_runs_over_traci_with_identical_merges(tmp_path):
     assert sum(m["merges"] for m in results["traci"][0].values()) >= 2
 
 
-def test_skipping_settled_vehicles_is_exact_on_a_corridor_with_two_ramps_and_junctions(libsumo_corridor):
+@pytest.mark.parametrize("first", [0, 1], ids=["whole AV lane", "AV lane entered from upstream"])
+def test_skipping_settled_vehicles_is_exact_on_a_corridor_with_two_ramps_and_junctions(libsumo_corridor, first):
     """The corridor has internal junction lanes in its AV lane and two sites, with the ramp
     vehicles of the user's own demand: reading and computing every AV every step must give
-    the same events and sums as skipping the settled ones."""
+    the same events and sums as skipping the settled ones (whose line-up is then followed by
+    lane counts). Started one lane downstream, the AV lane is entered by vehicles from a
+    lane outside it, which the controller must notice."""
     from sumo_hov.controller import HovController
 
+    av_lanes = corridor_net.lane_ids("left")["av_lanes"][first:]
     results = []
     for skip in (True, False):
         api = libsumo_corridor(duration=300.0)
-        ctrl = attach(api, corridor_net.lane_ids("left")["av_lanes"], corridor_net.sites("left"), av_types=("cav",))
+        ctrl = attach(api, av_lanes, corridor_net.sites("left"), av_types=("cav",))
+        assert bool(ctrl._entry_lanes) == (first > 0)
         ctrl = HovController(
             ctrl.session, [s.site for s in ctrl.sites], ctrl.p, ctrl.dt, av_types=("cav", "cav_ramp"), skip_settled=skip
         )
-        _run(api, ctrl, 300.0, check_lanes=False)
+        while api.simulation.getTime() < 300.0:
+            api.simulationStep()
+            ctrl.step()
+            assert ctrl._ids == ctrl.session.lane_vehicles(ctrl._av_lanes)[0]  # the line-up SUMO has
         results.append((ctrl.events, ctrl.lane_metrics(), ctrl.site_metrics(), ctrl.updates))
         api.close()
     (events, lane, sites, fast_updates), (events_full, lane_full, sites_full, full_updates) = results
-    assert events == events_full and lane == lane_full and sites == sites_full
+    assert events == events_full
+    assert json.dumps([lane, sites], sort_keys=True) == json.dumps([lane_full, sites_full], sort_keys=True)  # nan-safe
     assert len(events) > 10
     assert fast_updates < 0.5 * full_updates
