@@ -103,6 +103,7 @@ class SiteStats:
     queue_max: int = 0
 
 
+_NONE: frozenset[str] = frozenset()
 _TOL = 1e-9
 SETTLE_DEMAND = 1e-8
 """[m/s^2] Largest negative demand of a vehicle that may settle: far above the noise of
@@ -265,6 +266,8 @@ class SiteLogic:
         self.attempt = None
 
     def _update_episodes(self, t: float, view: _View) -> None:
+        if not self.episodes:
+            return
         kept = []
         for ep in self.episodes:
             i, j = view.index.get(ep.m), view.index.get(ep.b)
@@ -350,10 +353,10 @@ class SiteLogic:
                 return  # SUMO holds it at its stop
             target = 0.0  # hold at x_g
         else:
-            m_des = float(approach_demand(v_m, self._v_m0, p)) if att.phase == "approach" else att.m_demand
+            m_des = approach_demand(v_m, self._v_m0, p) if att.phase == "approach" else att.m_demand
             target, state[0] = vehicle_step(v_m, state[0], m_des, ctrl.dt, ctrl._decay, p.v_max)
         if state[1] != target:
-            ctrl.session.set_speed(att.vid, target)
+            ctrl._getters[2](att.vid, target)
             state[1] = target
 
     def _event(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
@@ -492,7 +495,7 @@ class HovController:
             or self._lineup_may_change
             or entered != self._entered
             or sum(counts) != len(self._ids)
-            or any(site.attempt is not None and site.attempt.phase == "merging" for site in self.sites)
+            or self._merging()
         ):
             ids, counts = session.lane_vehicles(lanes)
         else:
@@ -503,7 +506,7 @@ class HovController:
                 intruder = sorted(self._foreign.intersection(ids))[0]
                 raise RuntimeError(f"vehicle {intruder!r}, not an AV, is on the AV lane: restrict its permissions")
             self._realign(ids)
-        active = set(self._active) if self._skip_settled else None
+        active = (set(self._active) if self._active else _NONE) if self._skip_settled else None
         view = _View(self._ids, self._index, counts, self._av_offsets, self._getters, self.p.v_max, active)
         for site in self.sites:
             site.read_m()
@@ -518,18 +521,18 @@ class HovController:
         active; a departure starts with no acceleration, no speed commanded yet, and its
         current speed as previous speed (so it adds nothing to Eqs. 6-7 in its first step).
         """
-        old, ramp, active = self._state, self._ramp_state, self._active
-        state = {}
-        for vid in ids:
-            st = old.get(vid)
-            if st is None:
-                st = list(ramp.get(vid) or (0.0, np.nan, None))
-                active.add(vid)
-            state[vid] = st
-        active.intersection_update(state)
-        self._state = state
+        state, ramp, active = self._state, self._ramp_state, self._active
+        index = {vid: i for i, vid in enumerate(ids)}
+        for vid in [vid for vid in state if vid not in index]:  # left the AV lane
+            del state[vid]
+            active.discard(vid)
+        if len(state) < len(ids):
+            for vid in ids:
+                if vid not in state:
+                    state[vid] = list(ramp.get(vid) or (0.0, np.nan, None))
+                    active.add(vid)
         self._ids = ids
-        self._index = {vid: i for i, vid in enumerate(ids)}
+        self._index = index
 
     # --- commands ------------------------------------------------------------------------
     def _command(self, view: _View) -> None:
@@ -558,12 +561,12 @@ class HovController:
         v_max, dt, decay, length, d_prime = p.v_max, self.dt, self._decay, p.vehicle_length, self._d_prime
         v_lo, v_hi = -_TOL, v_max + _TOL
         stats, set_speed = self.stats, self._getters[2]
-        x_of, v_of = view.x, view.v
+        xs, vs = view.read(sorted({*todo, *(i + 1 for i in todo if i + 1 < n)}))
         acc = []
         for i in todo:
             vid = ids[i]
             st = state[vid]
-            x, v, a = x_of(i), v_of(i), st[0]
+            x, v, a = xs[i], vs[i], st[0]
             # measure (Eqs. 6-7 and the safety checks)
             if st[2] is not None and v != st[2]:
                 acc.append((v - st[2]) / dt)
@@ -572,8 +575,8 @@ class HovController:
                 stats.speed_violations += 1
             # command: Eq. (1), the same expression as acc.acc_demand, in floats
             if i + 1 < n:
-                x_lead = x_of(i + 1)
-                a_des = alpha_h * (x_lead - x - d - h * v) + k * (v_of(i + 1) - v) - xi * a
+                x_lead = xs[i + 1]
+                a_des = alpha_h * (x_lead - x - d - h * v) + k * (vs[i + 1] - v) - xi * a
                 gap = (x_lead - x) - length
                 if gap < stats.min_gap:
                     stats.min_gap = gap
@@ -602,7 +605,17 @@ class HovController:
             site.command()
 
     def _any_episode(self) -> bool:
-        return any(site.episodes for site in self.sites)
+        for site in self.sites:  # noqa: SIM110 - per step: a loop is cheaper than any() of a generator
+            if site.episodes:
+                return True
+        return False
+
+    def _merging(self) -> bool:
+        """Whether a ramp vehicle was told to change into the AV lane at the last step."""
+        for site in self.sites:  # noqa: SIM110 - as in _any_episode
+            if site.attempt is not None and site.attempt.phase == "merging":
+                return True
+        return False
 
     def _add_accelerations(self, acc: list[float]) -> None:
         """Eqs. (6)-(7) integrands of one step, and the largest deceleration."""
@@ -709,6 +722,24 @@ class _View:
                 return self._v_max  # settled: it cruises at exactly v_max
             v = self._v[i] = self._speed(vid)
         return v
+
+    def read(self, indices: list[int]) -> tuple[dict[int, float], dict[int, float]]:
+        """s and speed of the vehicles ``indices`` (increasing), as {index: value}."""
+        cache, vcache, ids, counts, offsets = self._x, self._v, self.ids, self._counts, self._offsets
+        position, speed, settled = self._position, self._speed, self.active_ids
+        lane, end = 0, counts[0]
+        for i in indices:
+            if i not in cache:
+                while i >= end:
+                    lane += 1
+                    end += counts[lane]
+                cache[i] = position(ids[i]) + offsets[lane]
+            if i not in vcache:
+                if settled is not None and ids[i] not in settled:
+                    vcache[i] = self._v_max  # settled: it cruises at exactly v_max
+                else:
+                    vcache[i] = speed(ids[i])
+        return cache, vcache
 
     def upstream_of(self, s0: float) -> tuple[list[float], list[float]]:
         """x = s - s0 and speeds of the vehicles upstream of s0, and of the first at or past it."""
