@@ -7,6 +7,8 @@ knowledge of SUMO.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sumo_hov.config import ModelParams
@@ -44,34 +46,65 @@ def lag_step(a, a_des, dt: float, tau: float):
 SPEED_SNAP = 1e-9
 """[m/s] A new speed within this of v_max is v_max (docs/MODEL.md, decision 18)."""
 
+ACC_SNAP = 1e-8
+"""[m/s^2] At v_max, an acceleration state above -ACC_SNAP is 0 (decisions 11, 18): a car
+held at v_max does not accelerate, and a state of rounding size does not linger."""
 
-def speed_step(v, a, dt: float, v_max: float):
-    """Advance speeds by one step with acceleration ``a`` under Eq. (3b), 0 <= v <= v_max.
 
-    Returns ``(v_new, a_realised)``; where a limit of Eq. (3b) binds, the realised
-    acceleration ``(v_new - v) / dt`` is smaller than ``a`` and becomes the vehicle's
-    acceleration state (the car cannot accelerate while pinned at v_max). A speed within
-    ``SPEED_SNAP`` of v_max is set to v_max, so that a platoon at equilibrium is an exact
-    fixed point despite the rounding noise of SUMO's position arithmetic.
+def lag_factors(dt: float, tau: float) -> tuple[float, float]:
+    """The two constants of one exact step of Eq. (2) with a^d held: ``(decay, gain)``.
+
+    Over a step of length dt, a(t) = a^d + (a_0 - a^d) e^(-t/tau), so the lagged
+    acceleration at the end of the step is a^d + (a_0 - a^d) decay and the speed change,
+    its exact integral, is a^d dt + (a_0 - a^d) gain, with decay = e^(-dt/tau) and
+    gain = tau (1 - decay) [s]. For tau = 0 the response is immediate: decay = gain = 0.
     """
-    v_new = np.minimum(np.maximum(v + a * dt, 0.0), v_max)
-    v_new = np.where(v_max - v_new < SPEED_SNAP, v_max, v_new)
-    return v_new, (v_new - v) / dt
+    if tau <= 0.0:
+        return 0.0, 0.0
+    decay = math.exp(-dt / tau)
+    return decay, -tau * math.expm1(-dt / tau)
 
 
 def lag_decay(dt: float, tau: float) -> float:
     """The factor e^(-dt/tau) of :func:`lag_step` (0 for tau = 0)."""
-    return float(np.exp(-dt / tau)) if tau > 0 else 0.0
+    return lag_factors(dt, tau)[0]
 
 
-def vehicle_step(v: float, a: float, a_des: float, dt: float, decay: float, v_max: float) -> tuple[float, float]:
-    """One vehicle's Eq. (2) and (3b) step in plain floats, bit-identical to
-    :func:`lag_step` followed by :func:`speed_step`; returns (v_new, a_realised)."""
+def integrate_step(v, a, a_des, dt: float, tau: float, v_max: float):
+    """Eqs. (2) and (3b) over one step with a^d held: ``(v_new, a_new)``, vectorised.
+
+    The speed change is the exact integral of the lagged acceleration (docs/MODEL.md,
+    "Time integration"); ``a_new`` is the state of the ODE at the end of the step. Where
+    a limit of Eq. (3b) binds (v_new = 0 or v_max, or within ``SPEED_SNAP`` below v_max),
+    the state is not allowed to push further against it: a car held at v_max does not
+    accelerate, so a state above -``ACC_SNAP`` becomes 0 there (and a negative one at
+    v = 0); this keeps the lag from winding up while the speed is pinned (decision 11). The realised
+    acceleration of the step is (v_new - v) / dt, which is what SUMO's speeds show.
+    """
+    decay, gain = lag_factors(dt, tau)
+    v, a, a_des = np.asarray(v, float), np.asarray(a, float), np.asarray(a_des, float)
     a_new = a_des + (a - a_des) * decay
-    v_new = min(max(v + a_new * dt, 0.0), v_max)
-    if v_max - v_new < SPEED_SNAP:
-        v_new = v_max
-    return v_new, (v_new - v) / dt
+    v_free = v + a_des * dt + (a - a_des) * gain
+    at_top = v_free >= v_max - SPEED_SNAP
+    at_bottom = v_free <= 0.0
+    v_new = np.where(at_top, v_max, np.maximum(v_free, 0.0))
+    a_new = np.where(at_top & (a_new > -ACC_SNAP), 0.0, a_new)
+    a_new = np.where(at_bottom & (a_new < 0.0), 0.0, a_new)
+    return v_new, a_new
+
+
+def vehicle_step(
+    v: float, a: float, a_des: float, dt: float, decay: float, gain: float, v_max: float
+) -> tuple[float, float]:
+    """One vehicle's Eq. (2) and (3b) step in plain floats, bit-identical to
+    :func:`integrate_step` (``decay, gain`` from :func:`lag_factors`); returns (v_new, a_new)."""
+    a_new = a_des + (a - a_des) * decay
+    v_free = v + a_des * dt + (a - a_des) * gain
+    if v_free >= v_max - SPEED_SNAP:
+        return v_max, (0.0 if a_new > -ACC_SNAP else a_new)
+    if v_free <= 0.0:
+        return 0.0, (0.0 if a_new < 0.0 else a_new)
+    return v_free, a_new
 
 
 def appendix_a_constants(p: ModelParams) -> dict[str, float]:

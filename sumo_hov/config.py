@@ -98,6 +98,18 @@ class ModelParams(_Validated):
     merge_min_gap: float = _param(10.0, "minimum gap x_a - x_m - D required to merge (Sec. 2)", "m", lo=0.0, hi=200.0)
     brake_factor: float = _param(1.5, "d'_max / d_max for the Appendix A braking of b", "", lo=1.0, hi=5.0)
     eq14_with_d: bool = _param(True, "include D in Eqs. 14b/14c (docs/MODEL.md, decision 3)")
+    midpoint_priority: str = _param(
+        "eq15", "past L/2 with S_a < 0 and S_b < 0: which of Eqs. 15, 16 acts (decision 4)", choices=("eq15", "eq16")
+    )
+    appendix_a: str = _param(
+        "demand",
+        "Appendix A reading: demand = trigger on b's linear demand; a1 = only where Eq. A1 predicts more than "
+        "d_max; off = no Appendix A braking (decision 6)",
+        choices=("demand", "a1", "off"),
+    )
+    v_m0: float = _param(
+        0.0, "v_m0, target entry speed of Eqs. 11-12; 0 = a_max T_m as printed (decision 19)", "m/s", lo=0.0, hi=70.0
+    )
 
     @property
     def D(self) -> float:  # noqa: N802 - the paper's symbol
@@ -141,6 +153,12 @@ class Demand(_Validated):
     ramp_veh_per_h: float = _param(0.0, "ramp demand; 0 = unlimited queue at x_g", "veh/h", lo=0.0, hi=10000.0)
     background_veh_per_h: float = _param(
         0.0, "background traffic on the general lanes (all lanes together)", "veh/h", lo=0.0, hi=20000.0
+    )
+    refill: str = _param(
+        "gate",
+        "when the next ramp vehicle is placed at x_g: gate = at the step its predecessor's merge is ordered (it "
+        "stands there when the merge happens); merged = once the merge is seen (one step later; decision 10)",
+        choices=("gate", "merged"),
     )
 
 

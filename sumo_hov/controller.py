@@ -29,12 +29,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sumo_hov.acc import lag_decay, vehicle_step
+from sumo_hov.acc import appendix_a_max_decel, lag_factors, vehicle_step
 from sumo_hov.config import ModelParams
 from sumo_hov.merge import (
     appendix_a_release,
     appendix_a_trigger,
-    approach_demand,
+    approach_step,
     expected_entry_speed,
     hold_time,
     pair_releases,
@@ -107,8 +107,10 @@ _NONE: frozenset[str] = frozenset()
 _TOL = 1e-9
 SETTLE_DEMAND = 1e-8
 """[m/s^2] Largest negative demand of a vehicle that may settle: far above the noise of
-SUMO's positions (~1e-13 m x alpha/h), far below the 5e-8 at which a demand could move
-a speed by SPEED_SNAP in one step."""
+SUMO's positions (~1e-13 m x alpha/h), far below the ~1e-7 at which a demand could move
+a speed by SPEED_SNAP in one 0.1 s step (the speed change of a first step from a = 0 is
+a^d (dt - tau (1 - e^(-dt/tau)))). Whether a vehicle settles is decided on the outcome of
+its update, so this is a threshold for speed, not for correctness."""
 
 
 def _sum(values: list[float]) -> float:
@@ -147,6 +149,8 @@ class SiteLogic:
         """(x_m, v_m) of the ramp vehicle this step, while it is on the ramp."""
         self.m_lane = ""
         """The lane the ramp vehicle is on this step."""
+        self.next_attempt: Attempt | None = None
+        """The next head, placed at x_g while ``attempt`` merges (refill at the gate)."""
 
     # --- reading -------------------------------------------------------------------------
     def read_m(self) -> None:
@@ -163,7 +167,7 @@ class SiteLogic:
         self._update_episodes(t, view)
         att = self.attempt
         if att is not None and att.phase == "merging" and att.vid in view.index:
-            self._merge_completed(view)
+            self._merge_completed(t, view)
             att = None
         if att is None:
             self._place_next(t)
@@ -251,19 +255,28 @@ class SiteLogic:
         if d.merge and self.m_lane in site.accel_lanes:  # not while on a junction's internal lane
             self.ctrl.session.change_lane(att.vid, site.accel_lanes[self.m_lane], self.ctrl.dt)
             att.phase = "merging"
+            if self.ctrl.refill == "gate" and site.queue != "demand":
+                # the next head is inserted by the step that carries out this lane change,
+                # so it stands at x_g at the step m is seen on the AV lane (decision 10)
+                self.next_attempt = self._new_head(t)
             spacing = float(x_a - x_b)
             self._event(
                 t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule=d.rule, s_a=d.s_a, s_b=d.s_b, spacing=spacing
             )
 
-    def _merge_completed(self, view: _View) -> None:
+    def _merge_completed(self, t: float, view: _View) -> None:
         m = self.attempt.vid
         self.stats.merges += 1
         self.ctrl._ramp_state.pop(m, None)
         i = view.index[m]
-        if i > 0:
+        if i > 0 and self._watch(view.v(i - 1) - view.v(i)):
             self.episodes.append(Episode(m=m, b=view.ids[i - 1]))
-        self.attempt = None
+        self.attempt, self.next_attempt = self.next_attempt, None
+
+    def _watch(self, dv: float) -> bool:
+        """Whether a merge with b faster than m by ``dv`` is watched by Appendix A (decision 6)."""
+        mode = self.p.appendix_a
+        return mode == "demand" or (mode == "a1" and appendix_a_max_decel(dv, self.p) > self.p.d_max)
 
     def _update_episodes(self, t: float, view: _View) -> None:
         if not self.episodes:
@@ -313,28 +326,34 @@ class SiteLogic:
         return self._next_arrival - self._placed
 
     def _place_next(self, t: float) -> None:
-        if self.attempt is not None or self._queue_length(t) <= 0:
-            return
+        if self.attempt is None:
+            self.attempt = self._new_head(t)
+
+    def _new_head(self, t: float) -> Attempt | None:
+        """The next vehicle of the queue at x_g: placed there (managed queue) or found
+        stopped there (demand); None if the queue is empty or the head not there yet."""
+        if self._queue_length(t) <= 0:
+            return None
         site = self.site
         if site.queue == "demand":
             head, departed = self._queue[0]
             if not self.ctrl.session.stopped_at(head, site.hold_lane):
-                return
+                return None
             self._queue.pop(0)
-            self.attempt = Attempt(vid=head, queued_at=departed, head_at=t, phase="waiting")
             self.ctrl._ramp_state[head] = [0.0, 0.0, 0.0]
-            return
+            return Attempt(vid=head, queued_at=departed, head_at=t, phase="waiting")
         vid = f"{site.name}.{self._placed}"
         queued = t if self._arrivals is None else float(self._arrivals[self._placed])
         self.ctrl.session.add_vehicle(vid, site.ramp_route, site.ramp_type, 0, site.hold_pos, 0.0)
-        self.attempt = Attempt(vid=vid, queued_at=queued)
         self._placed += 1
+        return Attempt(vid=vid, queued_at=queued)
 
     def _sample_queue(self, t: float) -> None:
         if self._arrivals is None and self.site.queue != "demand":
             return
         att = self.attempt
         waiting = self._queue_length(t) + (att is not None and att.phase in ("placed", "waiting"))
+        waiting += self.next_attempt is not None
         s = self.stats
         s.queue_samples += 1
         s.queue_sum += waiting
@@ -353,8 +372,10 @@ class SiteLogic:
                 return  # SUMO holds it at its stop
             target = 0.0  # hold at x_g
         else:
-            m_des = approach_demand(v_m, self._v_m0, p) if att.phase == "approach" else att.m_demand
-            target, state[0] = vehicle_step(v_m, state[0], m_des, ctrl.dt, ctrl._decay, p.v_max)
+            if att.phase == "approach":  # Eq. (12) with the lag, integrated exactly
+                target, state[0] = approach_step(v_m, state[0], ctrl.dt, self._v_m0, p)
+            else:  # the region rules' demand, held over the decision interval
+                target, state[0] = vehicle_step(v_m, state[0], att.m_demand, ctrl.dt, ctrl._decay, ctrl._gain, p.v_max)
         if state[1] != target:
             ctrl._getters[2](att.vid, target)
             state[1] = target
@@ -380,6 +401,7 @@ class HovController:
         av_types: tuple[str, ...] = ("av", "ramp_av"),
         ramp_arrivals: dict[str, np.ndarray] | None = None,
         skip_settled: bool = True,
+        refill: str = "gate",
     ):
         if not sites:
             raise ValueError("at least one merge site is needed")
@@ -387,9 +409,13 @@ class HovController:
         self.p = params
         self.dt = step_length
         self._every = max(1, round(decision_interval / step_length))
+        if refill not in ("gate", "merged"):
+            raise ValueError(f"refill: {refill!r} is not 'gate' or 'merged'")
+        self.refill = refill
+        """When a managed queue places its next head at x_g (docs/MODEL.md, decision 10)."""
         self._av_types = frozenset(av_types)
         self._d_prime = params.brake_factor * params.d_max
-        self._decay = lag_decay(step_length, params.tau)
+        self._decay, self._gain = lag_factors(step_length, params.tau)
         av_lanes = sites[0].av_lanes
         if any(dict(site.av_lanes) != dict(av_lanes) for site in sites):
             raise ValueError("all merge sites must share one AV lane (the same lanes and offsets)")
@@ -466,11 +492,11 @@ class HovController:
             else:
                 self.session.take_control(vid)
                 for logic in self.sites:
-                    att = logic.attempt
-                    if att is not None and vid == att.vid:
-                        att.head_at = t
-                        att.phase = "waiting"
-                        self._ramp_state[vid] = [0.0, np.nan, np.nan]
+                    for att in (logic.attempt, logic.next_attempt):
+                        if att is not None and vid == att.vid:
+                            att.head_at = t
+                            att.phase = "waiting"
+                            self._ramp_state[vid] = [0.0, np.nan, np.nan]
         for vid in arrived:
             self._foreign.discard(vid)
             for logic in self._demand_sites:
@@ -558,7 +584,8 @@ class HovController:
         else:
             todo = range(n)
         alpha_h, d, h, k, xi, d_max, a_max = p.alpha / p.h, p.D, p.h, p.k, p.xi, p.d_max, p.a_max
-        v_max, dt, decay, length, d_prime = p.v_max, self.dt, self._decay, p.vehicle_length, self._d_prime
+        v_max, dt, length, d_prime = p.v_max, self.dt, p.vehicle_length, self._d_prime
+        decay, gain = self._decay, self._gain
         v_lo, v_hi = -_TOL, v_max + _TOL
         stats, set_speed = self.stats, self._getters[2]
         xs, vs = view.read(sorted({*todo, *(i + 1 for i in todo if i + 1 < n)}))
@@ -589,12 +616,12 @@ class HovController:
                 a_des = min(a_des, overrides[i])
             if braking and i in braking:
                 a_des = -d_prime
-            v_new, a_real = vehicle_step(v, a, a_des, dt, decay, v_max)  # Eqs. (2), (3b)
-            st[0] = a_real
+            v_new, a_new = vehicle_step(v, a, a_des, dt, decay, gain, v_max)  # Eqs. (2), (3b)
+            st[0] = a_new
             if v_new != st[1]:
                 set_speed(vid, v_new)
                 st[1] = v_new
-            if v == v_max and v_new == v_max and a == 0.0 and a_real == 0.0 and a_des >= -SETTLE_DEMAND:
+            if v == v_max and v_new == v_max and a == 0.0 and a_new == 0.0 and a_des >= -SETTLE_DEMAND:
                 active.discard(vid)  # a no-op, and stays one while its leader is settled
             else:
                 active.add(vid)

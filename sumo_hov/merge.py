@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sumo_hov.acc import appendix_a_constants, follow_demand
+from sumo_hov.acc import ACC_SNAP, SPEED_SNAP, appendix_a_constants, follow_demand, lag_factors
 from sumo_hov.config import ModelParams
 
 
@@ -34,8 +34,13 @@ def hold_time(hold_x: float, p: ModelParams) -> float:
 
 
 def expected_entry_speed(hold_x: float, p: ModelParams) -> float:
-    """v_m0 = a_max T_m, the expected speed of m at x = 0 (below Eq. 11)."""
-    return p.a_max * hold_time(hold_x, p)
+    """v_m0 = a_max T_m, the expected speed of m at x = 0 (below Eq. 11), unless the
+    scenario sets ``v_m0`` (decision 19)."""
+    return _entry_target(hold_time(hold_x, p), p)
+
+
+def _entry_target(t_m: float, p: ModelParams) -> float:
+    return p.v_m0 if p.v_m0 > 0.0 else p.a_max * t_m
 
 
 def min_merge_spacing(p: ModelParams) -> float:
@@ -72,7 +77,7 @@ def pair_releases(x_b, v_b, x_a, v_a, t_m: float, p: ModelParams) -> bool:
         return False
     if not (v_a > 0.0 and v_b > 0.0):  # a vehicle at rest never reaches x = 0 (t = inf)
         return False
-    v_m0 = p.a_max * t_m
+    v_m0 = _entry_target(t_m, p)
     t_a, t_b = -x_a / v_a, -x_b / v_b
     return (
         t_a < t_m < t_b
@@ -101,7 +106,7 @@ def release_lookahead(x, v_max: float, hold_x: float, p: ModelParams, margin: fl
         n_b += 1
     n_b = min(n_b, n - 1)
     t_m = hold_time(hold_x, p)
-    v_m0 = p.a_max * t_m
+    v_m0 = _entry_target(t_m, p)
     h, d, t_v, v = p.h, p.D, p.t_v, v_max
     x_star = max(-v * t_m, -v * (t_m - d / v - (h + t_v) * v_m0 / v + t_v))  # a side of (10), (11a)
     wide = 2.0 * (h * v + d)
@@ -127,6 +132,104 @@ def approach_demand(v_m, v_m0: float, p: ModelParams):
     if isinstance(v_m, float):
         return min(p.k * (v_m0 - v_m), p.a_max)
     return np.minimum(p.k * (v_m0 - v_m), p.a_max)
+
+
+def _linear_flow(u: float, a: float, t: float, k: float, tau: float) -> tuple[float, float]:
+    """Exact solution after time t of u' = a, tau a' + a = -k u (u = v - v_m0).
+
+    The matrix exponential of A = [[0, 1], [-k/tau, -1/tau]] in closed form:
+    e^(At) = e^(mu t) [c(t) I + s(t) (A - mu I)], mu = -1/(2 tau), w^2 = mu^2 - k/tau,
+    c = cosh(w t), s = sinh(w t)/w (their trigonometric or polynomial forms where w^2 <= 0).
+    For tau = 0 the lag vanishes: a = -k u and u decays as e^(-k t).
+    """
+    if tau <= 0.0:
+        u_t = u * math.exp(-k * t)
+        return u_t, -k * u_t
+    mu = -0.5 / tau
+    w2 = mu * mu - k / tau
+    if w2 > 0.0:
+        w = math.sqrt(w2)
+        c, s = math.cosh(w * t), math.sinh(w * t) / w
+    elif w2 < 0.0:
+        w = math.sqrt(-w2)
+        c, s = math.cos(w * t), math.sin(w * t) / w
+    else:
+        c, s = 1.0, t
+    e = math.exp(mu * t)
+    u_t = e * (c * u + s * (-mu * u + a))
+    a_t = e * (c * a + s * (-k / tau * u + (-1.0 / tau - mu) * a))
+    return u_t, a_t
+
+
+def _held_flow(v: float, a: float, a_des: float, t: float, tau: float) -> tuple[float, float]:
+    """Exact solution after time t of v' = a, tau a' + a = a_des (a_des constant)."""
+    decay, gain = lag_factors(t, tau)
+    return v + a_des * t + (a - a_des) * gain, a_des + (a - a_des) * decay
+
+
+def approach_flow(v: float, a: float, t: float, v_m0: float, p: ModelParams) -> tuple[float, float]:
+    """Eq. (12) with the lag of Eq. (2), integrated exactly over a time t: ``(v, a)``.
+
+    a^d = min{k (v_m0 - v), a_max} is continuous in v and piecewise linear: a_max while
+    v <= v_m0 - a_max/k, linear above. Each piece is solved in closed form and the switch
+    between them located by bisection (to 1e-12 s), so the result does not depend on how
+    t is cut into steps. Eq. (3a)'s lower limit -d_max binds only above v_m0 + d_max/k and
+    is a third, held, piece. Speeds are not limited here (see :func:`approach_step`).
+    """
+    k, tau = p.k, p.tau
+    lo = v_m0 - p.a_max / k if k > 0 else math.inf  # below: a^d = a_max
+    hi = v_m0 + p.d_max / k if k > 0 else math.inf  # above: a^d = -d_max
+
+    def flow(v0, a0, dt, piece):
+        if piece == "top":
+            return _held_flow(v0, a0, p.a_max, dt, tau)
+        if piece == "bottom":
+            return _held_flow(v0, a0, -p.d_max, dt, tau)
+        if k == 0.0:
+            return _held_flow(v0, a0, 0.0, dt, tau)
+        u, a1 = _linear_flow(v0 - v_m0, a0, dt, k, tau)
+        return u + v_m0, a1
+
+    def piece_of(v0, a0):
+        if v0 < lo or (v0 == lo and a0 <= 0.0):
+            return "top"
+        if v0 > hi or (v0 == hi and a0 >= 0.0):
+            return "bottom"
+        return "linear"
+
+    def inside(piece, v1):
+        return (
+            (piece == "top" and v1 <= lo) or (piece == "bottom" and v1 >= hi) or (piece == "linear" and lo <= v1 <= hi)
+        )
+
+    for _ in range(8):  # a piece boundary is crossed at most a few times in one step
+        piece = piece_of(v, a)
+        v1, a1 = flow(v, a, t, piece)
+        if inside(piece, v1) or t <= 1e-12:
+            return v1, a1
+        lo_t, hi_t = 0.0, t  # the state leaves its piece between lo_t and hi_t
+        while hi_t - lo_t > 1e-12:
+            mid = 0.5 * (lo_t + hi_t)
+            if inside(piece, flow(v, a, mid, piece)[0]):
+                lo_t = mid
+            else:
+                hi_t = mid
+        v, a = flow(v, a, hi_t, piece)
+        v = lo if piece == "top" else hi if piece == "bottom" else (lo if v < lo else hi)
+        t -= hi_t
+    return flow(v, a, t, piece_of(v, a))
+
+
+def approach_step(v: float, a: float, dt: float, v_m0: float, p: ModelParams) -> tuple[float, float]:
+    """One step of the approach (Eq. 12 with Eq. 2, exactly) under Eq. (3b): ``(v_new, a_new)``.
+
+    The limits 0 <= v <= v_max act as in :func:`sumo_hov.acc.vehicle_step`."""
+    v_free, a_new = approach_flow(v, a, dt, v_m0, p)
+    if v_free >= p.v_max - SPEED_SNAP:
+        return p.v_max, (0.0 if a_new > -ACC_SNAP else a_new)
+    if v_free <= 0.0:
+        return 0.0, (0.0 if a_new < 0.0 else a_new)
+    return v_free, a_new
 
 
 def gap_verified(x_a, x_b, p: ModelParams):
@@ -173,8 +276,9 @@ def region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, merge_length: float, p: M
 
     Order: (i) merge if the gap is verified, S_a >= 0, S_b >= 0 and x_a - x_m - D is at
     least ``merge_min_gap``; (ii) past L/2, Eq. (15) if S_a < 0, else Eq. (16) if
-    S_b < 0; (iii) in a verified gap Eq. (5) for m, with Eq. (13) for b if S_b < 0;
-    (iv) otherwise Eq. (14): (14c) if only S_b < 0, else (14b).
+    S_b < 0 (Eq. 16 first where both are negative with ``midpoint_priority = "eq16"``);
+    (iii) in a verified gap Eq. (5) for m, with Eq. (13) for b if S_b < 0; (iv) otherwise
+    Eq. (14): (14c) if only S_b < 0, else (14b).
     """
     sa = float(s_a(x_a, v_a, x_m, v_m, p))
     sb = float(s_b(x_m, v_m, x_b, v_b, p))
@@ -187,7 +291,8 @@ def region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, merge_length: float, p: M
     if verified and sa >= 0 and sb >= 0 and x_a - x_m - p.D >= p.merge_min_gap:
         return decide(follow_a, "merge", merge=True)
     if x_m >= 0.5 * merge_length:
-        if sa < 0:
+        eq15_first = p.midpoint_priority == "eq15"
+        if sa < 0 and (eq15_first or sb >= 0):
             return decide(-0.5 * p.d_max, "eq15")
         if sb < 0:
             return decide(0.0, "eq16", b_demand=-p.d_max)

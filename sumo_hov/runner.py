@@ -213,6 +213,7 @@ def simulate(
             run.decision_interval,
             ramp_arrivals=None if arrivals is None else {site.name: arrivals},
             skip_settled=skip_settled,
+            refill=scenario.demand.refill,
         )
         for _ in range(round(run.duration / run.step_length)):
             try:

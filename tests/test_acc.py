@@ -11,8 +11,10 @@ from sumo_hov.acc import (
     appendix_a_max_decel,
     clip_demand,
     follow_demand,
+    integrate_step,
+    lag_factors,
     lag_step,
-    speed_step,
+    vehicle_step,
 )
 from sumo_hov.config import ModelParams
 
@@ -64,17 +66,75 @@ def test_zero_response_time_gives_the_demand_at_once():
     assert lag_step(0.0, 2.0, 0.1, 0.0) == 2.0
 
 
-def test_speed_is_pinned_at_v_max_and_the_realised_acceleration_is_zero_there():
-    v_new, a_real = speed_step(np.array([38.0, 37.95]), np.array([1.0, 1.0]), 0.1, 38.0)
+def test_speed_is_pinned_at_v_max_and_the_state_does_not_wind_up_there():
+    v_new, a_new = integrate_step(np.array([38.0, 37.95]), np.array([1.0, 1.0]), np.array([1.0, 1.0]), 0.1, 0.5, 38.0)
     assert v_new.tolist() == [38.0, 38.0]
-    assert a_real[0] == 0.0
-    assert a_real[1] == pytest.approx(0.5)
+    assert a_new.tolist() == [0.0, 0.0]  # a car held at v_max does not accelerate
+
+
+def test_a_vehicle_pinned_at_v_max_brakes_as_soon_as_it_is_asked_to():
+    _, a = integrate_step(38.0, 0.0, 3.0, 0.1, 0.5, 38.0)
+    v_new, a_new = integrate_step(38.0, a, -2.0, 0.1, 0.5, 38.0)
+    decay, gain = lag_factors(0.1, 0.5)
+    assert float(v_new) == pytest.approx(38.0 - 2.0 * (0.1 - gain))
+    assert float(a_new) == pytest.approx(-2.0 * (1.0 - decay))
 
 
 def test_speed_never_goes_negative():
-    v_new, a_real = speed_step(0.1, -2.0, 0.1, 38.0)
+    v_new, a_new = integrate_step(0.1, -2.0, -2.0, 0.1, 0.5, 38.0)
     assert v_new == 0.0
-    assert a_real == pytest.approx(-1.0)
+    assert a_new == 0.0
+
+
+@pytest.mark.parametrize("dt", [0.1, 0.05, 0.02, 0.013, 0.25])
+@pytest.mark.parametrize(("a0", "a_des"), [(0.0, -2.0), (1.5, -2.0), (-1.0, 3.0)])
+def test_one_vehicle_follows_the_analytic_response_to_a_step_in_demand_at_any_step_length(dt, a0, a_des):
+    """Eq. (2) with a^d held from t = 0: a(t) = a^d + (a0 - a^d) e^(-t/tau), v = v0 + its integral.
+
+    v(t) is exact to rounding. x(t) advances by SUMO's ballistic rule (v_old + v_new)/2 dt,
+    whose error per step is |a - a^d| dt^3 / (12 tau) (the speed is not linear within the
+    step), summed over the response: at most |a0 - a^d| dt^2 / 12.
+    """
+    tau, v0 = P.tau, 20.0
+    v, a, x = v0, a0, 0.0
+    decay, gain = lag_factors(dt, tau)
+    for n in range(1, round(6.0 / dt) + 1):
+        v_new, a = vehicle_step(v, a, a_des, dt, decay, gain, 38.0)
+        x += 0.5 * (v + v_new) * dt
+        v = v_new
+        t = n * dt
+        e = math.exp(-t / tau)
+        assert a == pytest.approx(a_des + (a0 - a_des) * e, abs=1e-12)
+        assert v == pytest.approx(v0 + a_des * t + (a0 - a_des) * tau * (1 - e), abs=1e-11)
+        x_exact = v0 * t + a_des * t * t / 2 + (a0 - a_des) * tau * (t - tau * (1 - e))
+        assert abs(x - x_exact) <= abs(a0 - a_des) * dt * dt / 12 + 1e-9
+
+
+def _platoon(dt: float, n: int = 6, t_end: float = 30.0) -> dict[float, np.ndarray]:
+    """Speeds every 0.1 s of a platoon whose leader brakes at d_max for 3 s, then recovers."""
+    v, a = np.full(n, P.v_max), np.zeros(n)
+    x = -np.arange(n)[::-1] * (P.h * P.v_max + P.D)  # index n - 1 leads
+    every, out = round(0.1 / dt), {}
+    for k in range(round(t_end / dt) + 1):
+        if k % every == 0:
+            out[k // every] = v.copy()
+        x_lead, v_lead = np.append(x[1:], np.inf), np.append(v[1:], P.v_max)
+        a_des = follow_demand(x_lead, v_lead, x, v, a, P)
+        if 2.0 <= k * dt < 5.0:
+            a_des[-1] = -P.d_max
+        v_new, a = integrate_step(v, a, a_des, dt, P.tau, P.v_max)
+        x = x + 0.5 * (v + v_new) * dt  # SUMO's ballistic position update
+        v = v_new
+    return out
+
+
+def test_a_platoon_converges_at_first_order_as_the_step_shrinks():
+    """The speed integral is exact; the ACC demand, held over a step, makes the loop first order."""
+    ref = _platoon(0.00625)
+    errors = [max(np.max(np.abs(run[i] - ref[i])) for i in run) for run in map(_platoon, (0.1, 0.05, 0.025))]
+    assert errors[0] < 0.2  # [m/s] at 0.1 s
+    for coarse, fine in zip(errors, errors[1:], strict=False):
+        assert 1.8 < coarse / fine < 2.8  # halving the step halves the error (2 + the reference's own error)
 
 
 def test_appendix_a_time_scale_is_two_seconds_for_table_1():
@@ -95,14 +155,12 @@ def test_appendix_a_rejects_underdamped_parameters():
 
 
 def test_a_speed_within_rounding_noise_of_v_max_snaps_to_v_max():
-    v_new, a_real = speed_step(np.array([38.0, 38.0]), np.array([-3.6e-14, -1e-3]), 0.1, 38.0)
-    assert v_new[0] == 38.0 and a_real[0] == 0.0
+    v_new, a_new = integrate_step(np.array([38.0, 38.0]), np.zeros(2), np.array([-3.6e-14, -1e-3]), 0.1, 0.5, 38.0)
+    assert v_new[0] == 38.0 and a_new[0] == 0.0
     assert v_new[1] < 38.0
 
 
 def test_the_single_vehicle_step_is_bit_identical_to_the_vectorised_one():
-    from sumo_hov.acc import lag_decay, vehicle_step
-
     rng = np.random.default_rng(0)
     n = 2000
     v = np.concatenate([rng.uniform(0, 38, n - 3), [38.0, 38.0, 0.05]])
@@ -110,9 +168,10 @@ def test_the_single_vehicle_step_is_bit_identical_to_the_vectorised_one():
     a_des = rng.uniform(-3, 3, n)
     a_des[-3] = -3.6e-13  # rounding noise at v_max snaps back
     for tau in (0.5, 0.0):
-        vec_v, vec_a = speed_step(v, lag_step(a, a_des, 0.1, tau), 0.1, 38.0)
+        vec_v, vec_a = integrate_step(v, a, a_des, 0.1, tau, 38.0)
+        decay, gain = lag_factors(0.1, tau)
         for i in range(n):
-            assert vehicle_step(float(v[i]), float(a[i]), float(a_des[i]), 0.1, lag_decay(0.1, tau), 38.0) == (
+            assert vehicle_step(float(v[i]), float(a[i]), float(a_des[i]), 0.1, decay, gain, 38.0) == (
                 vec_v[i],
                 vec_a[i],
             )

@@ -177,3 +177,36 @@ def test_plain_sumo_inflow_is_within_two_percent_of_eq_19(tmp_path):
     departs = [float(t.get("depart")) for t in ET.parse(trips).getroot().iter("tripinfo")]
     flow = sum(d < 5000.0 for d in departs) / 5000.0
     assert flow == pytest.approx(expected_flow(s.demand, s.model), rel=0.02)
+
+
+@pytest.mark.parametrize("step", [0.1, 0.05, 0.02])
+def test_in_sumo_the_first_ramp_vehicle_reaches_x0_as_the_exact_approach_says(tmp_path, step):
+    """SUMO's own positions of the first released vehicle: it crosses x = 0 at the time and
+    speed of the exact solution of Eq. (12) with the lag, from its release (1e-3 s, 1e-3 m/s)."""
+    from test_merge import _approach_reference, crossing
+
+    from sumo_hov.controller import HovController
+    from sumo_hov.sim import Session
+    from sumo_hov.site import MergeSite
+
+    scenario = Scenario().with_values({"duration": 120.0, "step_length": step})
+    spec, cfg = prepare(scenario, tmp_path)
+    t_ref, v_ref = _approach_reference(scenario.model, scenario.geometry.hold_x)
+    with Session(["-c", str(cfg)]) as session:
+        ctrl = HovController(session, [MergeSite.from_spec(spec)], scenario.model, step)
+        logic, last = ctrl.sites[0], None
+        for _ in range(round(120.0 / step)):
+            session.step()
+            ctrl.step()
+            att = logic.attempt
+            if att is None or att.release_at is None or logic.m is None:
+                continue
+            t, (x, v) = session.time(), logic.m
+            if last is not None and last[1] < 0.0 <= x:
+                t_cross, v_cross = crossing(last[0], last[1], last[2], v, step)
+                break
+            last = (t, x, v) if x < 0.0 else None
+        else:
+            pytest.fail("no ramp vehicle reached x = 0")
+    assert t_cross - att.release_at == pytest.approx(t_ref, abs=1e-3)
+    assert v_cross == pytest.approx(v_ref, abs=1e-3)
