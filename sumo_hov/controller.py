@@ -29,11 +29,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sumo_hov.acc import appendix_a_max_decel, lag_factors, vehicle_step
+from sumo_hov.acc import lag_factors, vehicle_step
 from sumo_hov.config import ModelParams
 from sumo_hov.merge import (
     appendix_a_release,
     appendix_a_trigger,
+    appendix_a_watched,
     approach_step,
     expected_entry_speed,
     hold_time,
@@ -269,14 +270,9 @@ class SiteLogic:
         self.stats.merges += 1
         self.ctrl._ramp_state.pop(m, None)
         i = view.index[m]
-        if i > 0 and self._watch(view.v(i - 1) - view.v(i)):
+        if i > 0 and appendix_a_watched(view.v(i - 1) - view.v(i), self.p):
             self.episodes.append(Episode(m=m, b=view.ids[i - 1]))
         self.attempt, self.next_attempt = self.next_attempt, None
-
-    def _watch(self, dv: float) -> bool:
-        """Whether a merge with b faster than m by ``dv`` is watched by Appendix A (decision 6)."""
-        mode = self.p.appendix_a
-        return mode == "demand" or (mode == "a1" and appendix_a_max_decel(dv, self.p) > self.p.d_max)
 
     def _update_episodes(self, t: float, view: _View) -> None:
         if not self.episodes:
@@ -441,7 +437,6 @@ class HovController:
         self._lineup_may_change = True
         self.updates = 0
         """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
-        self._steps = 0
         arrivals = ramp_arrivals or {}
         self.sites = [SiteLogic(self, site, arrivals.get(site.name)) for site in sites]
         self._demand_sites = [site for site in self.sites if site.site.queue == "demand"]
@@ -459,12 +454,11 @@ class HovController:
         t = self.session.time()
         self._register(t)
         view = self._read()
-        if self._steps % self._every == 0:
+        if round(t / self.dt) % self._every == 0:  # ticks at multiples of the interval, whatever the step
             self._overrides = {}
             for site in self.sites:
                 site.decide(t, view, self._overrides)
         self._command(view)
-        self._steps += 1
 
     def step_listener(self):
         """A ``traci.StepListener`` (also accepted by libsumo) that calls :meth:`step`."""

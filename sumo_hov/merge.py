@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sumo_hov.acc import ACC_SNAP, SPEED_SNAP, appendix_a_constants, follow_demand, lag_factors
+from sumo_hov.acc import ACC_SNAP, SPEED_SNAP, appendix_a_constants, appendix_a_max_decel, follow_demand, lag_factors
 from sumo_hov.config import ModelParams
 
 
@@ -323,3 +323,15 @@ def appendix_a_release(x_m, v_m, x_b, v_b, p: ModelParams) -> bool:
     big_t = appendix_a_constants(p)["T"]
     demand = p.alpha / p.h * (x_m - x_b - p.D - p.h * v_b) + p.k * (v_m - v_b)
     return bool(v_b <= v_m or (demand > -d_prime and v_b < v_m + d_prime * big_t))
+
+
+def appendix_a_watched(dv: float, p: ModelParams) -> bool:
+    """Whether a merge whose follower b is faster than m by ``dv`` is watched by Appendix A.
+
+    ``p.appendix_a``: "demand" watches every merge (the trigger then decides, decision 6);
+    "a1" only those for which Eq. (A1) predicts a deceleration of b beyond d_max, the
+    "acceptable level" the appendix speaks of; "off" none.
+    """
+    if p.appendix_a == "demand":
+        return True
+    return p.appendix_a == "a1" and appendix_a_max_decel(dv, p) > p.d_max

@@ -1,5 +1,6 @@
 """Eqs. (4), (8)-(16) and the Appendix A rules, without SUMO."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -15,6 +16,7 @@ from sumo_hov.merge import (
     gap_verified,
     hold_time,
     min_merge_spacing,
+    pair_releases,
     region_decision,
     release_lookahead,
     release_pair,
@@ -333,3 +335,49 @@ def test_the_approach_flow_does_not_depend_on_how_time_is_cut_into_steps(params)
         v, a = approach_flow(v, a, 10.0 / 997, v_m0, params)
     assert v == pytest.approx(whole[0], abs=1e-9)
     assert a == pytest.approx(whole[1], abs=1e-9)
+
+
+def test_past_the_midpoint_with_both_gates_negative_the_priority_switch_picks_eq15_or_eq16():
+    # m alongside a platoon past L/2 at its speed: too close to a and to b (an unverified gap)
+    x_b, x_m, x_a = 240.0, 260.0, 280.0
+    default = region_decision(x_a, 38.0, x_b, 38.0, x_m, 38.0, 0.0, 500.0, P)
+    assert default.s_a < 0 and default.s_b < 0
+    assert default.rule == "eq15" and default.m_demand == -0.5 * P.d_max and default.b_demand is None
+    other = region_decision(
+        x_a, 38.0, x_b, 38.0, x_m, 38.0, 0.0, 500.0, dataclasses.replace(P, midpoint_priority="eq16")
+    )
+    assert other.rule == "eq16" and other.m_demand == 0.0 and other.b_demand == -P.d_max
+
+
+def test_the_midpoint_priority_matters_only_where_both_gates_are_negative():
+    eq16 = dataclasses.replace(P, midpoint_priority="eq16")
+    compared = 0
+    for x_a, x_b, v_m in ((400.0, 200.0, 28.0), (300.0, 250.0, 28.0), (262.0, 100.0, 38.0), (330.0, 140.0, 30.0)):
+        a = region_decision(x_a, 38.0, x_b, 38.0, 260.0, v_m, 0.0, 500.0, P)
+        b = region_decision(x_a, 38.0, x_b, 38.0, 260.0, v_m, 0.0, 500.0, eq16)
+        if not (a.s_a < 0 and a.s_b < 0):
+            assert a == b
+            compared += 1
+    assert compared == 4
+
+
+def test_a_set_entry_speed_target_replaces_a_max_t_m_in_eqs_11_and_12():
+    p28 = dataclasses.replace(P, v_m0=28.0)
+    assert expected_entry_speed(X_G, p28) == 28.0
+    assert expected_entry_speed(X_G, P) == pytest.approx(30.0)
+    # Eq. (11a) with v_m0 = 28 admits an a that is 2 (h + T_v)/v_a s closer ahead than with 30
+    t_m, v = hold_time(X_G, P), P.v_max
+    x_b = -v * 12.1
+    lead = -v * (t_m - P.D / v - (P.h + P.t_v) * 29.0 / v + P.t_v)  # between the two thresholds of Eq. 11a
+    assert not pair_releases(x_b, v, lead + 0.5, v, t_m, P)
+    assert pair_releases(x_b, v, lead + 0.5, v, t_m, p28)
+
+
+def test_appendix_a_watches_every_merge_or_only_those_eq_a1_calls_hard_or_none():
+    from sumo_hov.merge import appendix_a_watched
+
+    a1, off = dataclasses.replace(P, appendix_a="a1"), dataclasses.replace(P, appendix_a="off")
+    assert appendix_a_watched(1.0, P) and appendix_a_watched(10.0, P)
+    # Eq. (A1): the largest deceleration is dv / T with T = 2 s: beyond d_max = 2 for dv > 4 m/s
+    assert not appendix_a_watched(3.9, a1) and appendix_a_watched(4.1, a1)
+    assert not appendix_a_watched(10.0, off)

@@ -1,12 +1,13 @@
 """Optimisations must not change results: settled vehicles, and a golden regression."""
 
+import hashlib
 import json
 from pathlib import Path
 
 import pytest
 
 from sumo_hov.config import Scenario
-from sumo_hov.runner import collect_metrics, prepare, run_scenario, simulate
+from sumo_hov.runner import EVENTS, collect_metrics, prepare, run_scenario, simulate
 
 pytestmark = pytest.mark.sumo
 
@@ -41,15 +42,20 @@ def test_skipping_settled_vehicles_gives_bit_identical_results(tmp_path):
 
 
 def golden_metrics(out: Path) -> dict:
+    """The golden run's metrics, the SUMO version it ran on and a digest of its events.csv."""
     result = run_scenario(Scenario().with_values({"duration": 300.0, "seed": 11}), out)
-    return {k: result[k] for k in GOLDEN_KEYS}
+    events = hashlib.sha256((out / EVENTS).read_bytes()).hexdigest()
+    return {"sumo_version": result["sumo_version"], "events_sha256": events, **{k: result[k] for k in GOLDEN_KEYS}}
 
 
 def test_default_scenario_matches_the_golden_regression(tmp_path):
-    """Bit-identical metrics for a fixed seed. After a deliberate model change (never for a
-    speed-up), regenerate with ``python tests/test_performance_invariants.py`` and say why in
-    the commit."""
-    assert golden_metrics(tmp_path) == json.loads(GOLDEN.read_text())
+    """Bit-identical metrics and events for a fixed seed. After a deliberate model change
+    (never for a speed-up), regenerate with ``python tests/test_performance_invariants.py``
+    and say why in the commit. Bit identity holds for one SUMO version: the golden names it."""
+    golden = json.loads(GOLDEN.read_text())
+    got = golden_metrics(tmp_path)
+    assert got["sumo_version"] == golden["sumo_version"], "the golden was made with another SUMO: regenerate it"
+    assert got == golden
 
 
 if __name__ == "__main__":

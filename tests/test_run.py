@@ -210,3 +210,36 @@ def test_in_sumo_the_first_ramp_vehicle_reaches_x0_as_the_exact_approach_says(tm
             pytest.fail("no ramp vehicle reached x = 0")
     assert t_cross - att.release_at == pytest.approx(t_ref, abs=1e-3)
     assert v_cross == pytest.approx(v_ref, abs=1e-3)
+
+
+@pytest.mark.parametrize(("refill", "delay"), [("gate", 0.0), ("merged", 0.1)])
+@pytest.mark.parametrize("step", [0.1, 0.05])
+def test_the_next_ramp_vehicle_stands_at_x_g_when_its_predecessor_merges(tmp_path, refill, delay, step):
+    """Unlimited queue: with refill at the gate the next head is there one step after the
+    merge was ordered, i.e. at the step its predecessor is on the AV lane; with the old
+    rule (placed once the merge is seen, at the next decision tick) one tick later."""
+    from sumo_hov.controller import HovController
+    from sumo_hov.sim import Session
+    from sumo_hov.site import MergeSite
+
+    scenario = Scenario().with_values({"duration": 200.0, "step_length": step})
+    spec, cfg = prepare(scenario, tmp_path)
+    head_at, on_lane = {}, {}
+    with Session(["-c", str(cfg)]) as session:
+        ctrl = HovController(session, [MergeSite.from_spec(spec)], scenario.model, step, refill=refill)
+        logic = ctrl.sites[0]
+        for _ in range(round(200.0 / step)):
+            session.step()
+            ctrl.step()
+            for att in (logic.attempt, logic.next_attempt):
+                if att is not None and att.head_at is not None:
+                    head_at.setdefault(att.vid, att.head_at)
+            for vid in ctrl._index:
+                on_lane.setdefault(vid, session.time())
+    ordered = {e["vehicle"]: e["time"] for e in ctrl.events if e["event"] == "merge"}
+    assert len(ordered) >= 5
+    for n in range(len(ordered) - 1):
+        m = next(vid for vid in ordered if vid.endswith(f".{n}"))
+        nxt = m.rsplit(".", 1)[0] + f".{n + 1}"
+        assert on_lane[m] == pytest.approx(ordered[m] + step)
+        assert head_at[nxt] == pytest.approx(ordered[m] + delay + step)
