@@ -23,6 +23,35 @@ def acc_demand(x_lead, v_lead, x, v, a, p: ModelParams):
     return p.alpha / p.h * (x_lead - x - p.D - p.h * v) + p.k * (v_lead - v) - p.xi * a
 
 
+def held_demand(x_lead, v_lead, a_lead, x, v, a, dt: float, mid_lag: float, p: ModelParams):
+    """Eq. (1), unclipped, at the middle of the coming step: the demand to hold over it.
+
+    The controller holds a^d constant over each step. Holding Eq. (1)'s value at the
+    start of the step is a first-order scheme (the demand lags by dt/2 on average);
+    holding its value at the step's midpoint makes the loop second order
+    (docs/MODEL.md, "Time integration"). The midpoint state is predicted from the state
+    at the start: gap and speeds advance with the current accelerations (leader and
+    follower), and the follower's own acceleration at the midpoint is that of Eq. (2)
+    under the held demand, a + (a^d - a) ``mid_lag`` with ``mid_lag`` = 1 - e^(-dt/(2 tau)),
+    which makes the xi term implicit: a^d = (L - xi a (1 - mid_lag)) / (1 + xi mid_lag),
+    L being the headway and relative-speed terms at the midpoint. A vehicle with no leader
+    is passed ``x_lead = inf`` (free road: +inf, a_max after Eq. 3a). At equilibrium
+    (equal speeds, no acceleration) it equals Eq. (1) up to the factor 1 / (1 + xi mid_lag).
+    """
+    half = 0.5 * dt
+    gap = (x_lead - x) + (v_lead - v) * half + (a_lead - a) * (0.5 * half * half)
+    v_mid = v + a * half
+    dv_mid = (v_lead - v) + (a_lead - a) * half
+    big_l = p.alpha / p.h * (gap - p.D - p.h * v_mid) + p.k * dv_mid
+    return (big_l - p.xi * a * (1.0 - mid_lag)) / (1.0 + p.xi * mid_lag)
+
+
+def mid_lag_factor(dt: float, tau: float) -> float:
+    """1 - e^(-dt/(2 tau)), the share of the way to a held demand that Eq. (2) covers in half
+    a step (1 for tau = 0)."""
+    return -math.expm1(-0.5 * dt / tau) if tau > 0 else 1.0
+
+
 def clip_demand(a_des, p: ModelParams):
     """Eq. (3a): limit a desired acceleration to [-d_max, a_max]."""
     if isinstance(a_des, float):  # plain floats (and numpy scalars) without numpy's overhead

@@ -10,6 +10,9 @@ A sweep file (TOML) names a base scenario, a grid and the seeds::
     duration = 20000.0
     [grid]                               # every combination is a point
     t_v = [0.0, 0.5, 1.0]
+    [variants]                           # optional: named sets of overrides, each crossed
+    default = {}                         # with the grid (a "variant" column in the tables)
+    printed_eq14 = { eq14_with_d = false }
     [quick]                              # optional overrides for `reproduce --quick`
     seeds = 2
     duration = 1000.0
@@ -55,7 +58,9 @@ METRICS = (
 )  # fmt: skip
 """Metrics kept as columns of the results table."""
 
-SWEEP_KEYS = {"figure", "base", "seeds", "base_seed", "set", "grid", "quick", "timeout_s"}
+SWEEP_KEYS = {"figure", "base", "seeds", "base_seed", "set", "grid", "variants", "quick", "timeout_s"}
+VARIANT = "variant"
+"""Column naming a run's variant in sweeps with a [variants] table."""
 BULKY = ("tripinfo.xml", "hov.rou.xml", "collisions.xml")
 """Run files deleted after the metrics are read unless the sweep keeps files."""
 
@@ -75,11 +80,23 @@ class Sweep:
     timeout_s: float = 0.0
     """Per-run time limit [s]; 0 = 20 x the expected run time, at least 10 minutes."""
     source: str = ""
+    variants: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Named sets of overrides, each crossed with the grid; empty: one unnamed variant."""
 
     def points(self) -> list[dict[str, Any]]:
         """Every combination of grid values, in file order."""
         keys = list(self.grid)
         return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*self.grid.values())]
+
+    def labelled_points(self) -> list[tuple[str, dict[str, Any]]]:
+        """(variant, values) of every run point: the grid crossed with the variants."""
+        if not self.variants:
+            return [("", point) for point in self.points()]
+        return [(name, {**point, **over}) for point in self.points() for name, over in self.variants.items()]
+
+    def table_keys(self) -> list[str]:
+        """The columns that identify a point in the tables."""
+        return list(self.grid) + ([VARIANT] if self.variants else [])
 
     def seed_list(self) -> list[int]:
         """The run seeds: derived from base_seed, the same for every point (common random numbers)."""
@@ -98,10 +115,10 @@ class Sweep:
         """Every (point, seed) run, with its resolved scenario and stable id."""
         out = []
         base = self.base.with_values(self.fixed)
-        for p_index, point in enumerate(self.points()):
+        for p_index, (variant, point) in enumerate(self.labelled_points()):
             for s_index, seed in enumerate(self.seed_list()):
                 scenario = base.with_values({**point, "run.seed": seed})
-                out.append(RunSpec(run_id(scenario), p_index, s_index, seed, point, scenario))
+                out.append(RunSpec(run_id(scenario), p_index, s_index, seed, point, scenario, variant))
         return out
 
 
@@ -113,6 +130,7 @@ class RunSpec:
     seed: int
     values: dict[str, Any]
     scenario: Scenario
+    variant: str = ""
 
 
 def derive_seeds(base_seed: int, n: int) -> list[int]:
@@ -139,6 +157,34 @@ def _check_grid(grid: Any, where: str) -> dict[str, list[Any]]:
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{where}: grid.{key}: expected a non-empty list of values")
     return grid
+
+
+def _check_variants(variants: Any, grid: dict[str, list[Any]], where: str) -> dict[str, dict[str, Any]]:
+    if not isinstance(variants, dict) or not all(isinstance(v, dict) for v in variants.values()):
+        raise ConfigError(f"{where}: [variants] must be a table of tables (name = {{ key = value }})")
+    grid_keys = {resolve_key(k) for k in grid}
+    for name, over in variants.items():
+        for key in over:
+            try:
+                resolved = resolve_key(key)
+            except ConfigError as err:
+                raise ConfigError(f"{where}: variants.{name}.{err}") from None
+            if resolved in grid_keys:
+                raise ConfigError(f"{where}: variants.{name}.{key}: also a grid key")
+    return variants
+
+
+def _check_distinct(runs: list[RunSpec]) -> None:
+    """Two points of a sweep must not be the same scenario (they would share a run folder)."""
+    seen: dict[str, RunSpec] = {}
+    for run in runs:
+        other = seen.setdefault(run.run_id, run)
+        if other is not run:
+
+            def label(r: RunSpec) -> str:
+                return ", ".join(f"{k} = {v!r}" for k, v in r.values.items()) + (f" ({r.variant})" if r.variant else "")
+
+            raise ConfigError(f"points {label(other)} and {label(run)} are the same scenario")
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -174,11 +220,13 @@ def load_sweep(path: str | Path) -> Sweep:
         if not isinstance(table, dict):
             raise ConfigError(f"{path}: [{name}] must be a table")
     grid = _check_grid(data.get("grid"), str(path))
+    variants = _check_variants(data.get("variants", {}), grid, str(path))
     figure = str(data.get("figure", ""))
     source = path.read_text(encoding="utf-8")
-    sweep = Sweep(path.stem, base, grid, seeds, base_seed, figure, fixed, quick, float(timeout), source)
+    sweep = Sweep(path.stem, base, grid, seeds, base_seed, figure, fixed, quick, float(timeout), source, variants)
     try:
-        sweep.runs()  # validates every combination
+        runs = sweep.runs()  # validates every combination
+        _check_distinct(runs)
         if quick:
             quick_values = {k: v for k, v in quick.items() if k != "seeds" and k not in sweep.grid}
             sweep.base.with_values({**fixed, **quick_values})
@@ -227,6 +275,8 @@ def make_row(spec: dict[str, Any], result: dict[str, Any]) -> dict[str, Any]:
 def _spec(run: RunSpec, out: Path, keep_files: bool) -> dict[str, Any]:
     params = {name: value for name, value in flat_params(run.scenario).items()}
     row = {"run_id": run.run_id, "point": run.point, "seed_index": run.seed_index, "seed": run.seed, **params}
+    if run.variant:
+        row[VARIANT] = run.variant
     return {
         "scenario": run.scenario.to_dict(),
         "out": str(out / "runs" / run.run_id),
@@ -366,7 +416,7 @@ def write_tables(sweep: Sweep, out: Path, csv: bool = False):
     results = load_rows(out)
     ids = {run.run_id for run in sweep.runs()}
     results = results[results["run_id"].isin(ids)].sort_values(["point", "seed_index"]).reset_index(drop=True)
-    summary = summarise(results, list(sweep.grid))
+    summary = summarise(results, sweep.table_keys())
     for frame, name in ((results, RESULTS), (summary, SUMMARY)):
         _atomic(frame.to_parquet, out / name)
         if csv:

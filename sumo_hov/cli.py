@@ -186,6 +186,30 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+STUDIES = ("convergence", "ablation")
+"""Paired studies of `reproduce`: a table of paired effects instead of a figure."""
+
+
+def _write_study(name: str, out: Path) -> None:
+    """The table of a paired study (studies.py) from a finished sweep folder: printed, and
+    written as ``<name>.md`` and ``<name>.csv`` into the folder."""
+    import pandas as pd
+
+    from sumo_hov import studies
+    from sumo_hov.batch import RESULTS
+
+    results = pd.read_parquet(out / RESULTS)
+    if name == "convergence":
+        table, ok = studies.convergence_table(results)
+        text = studies.convergence_markdown(table, ok)
+    else:
+        table = studies.ablation_table(results)
+        text = studies.ablation_markdown(table)
+    table.to_csv(out / f"{name}.csv", index=False)
+    (out / f"{name}.md").write_text(text, encoding="utf-8")
+    print(text, end="")
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from sumo_hov.batch import load_sweep
 
@@ -198,8 +222,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         sweep = _apply_sweep_overrides(sweep, args)
         base = Path(args.out) if args.out else Path("sweeps")
         out = base / (f"{name}-quick" if args.quick else name)
-        args.plot = True
+        args.plot = name not in STUDIES
         status = max(status, _sweep_and_plot(sweep, out, args))
+        if name in STUDIES:
+            _write_study(name, out)
     return status
 
 
@@ -239,8 +265,11 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="print a sweep's summary as a Markdown table")
     report.add_argument("folder")
     report.set_defaults(func=cmd_report)
-    rep = sub.add_parser("reproduce", help="sweep and plot the paper's Figs. 3-5")
-    rep.add_argument("figure", choices=("fig3", "fig4", "fig5", "all"))
+    rep = sub.add_parser(
+        "reproduce",
+        help="sweep and plot the paper's Figs. 3-5; the step-length convergence study; the ablation of readings",
+    )
+    rep.add_argument("figure", choices=("fig3", "fig4", "fig5", "all", *STUDIES))
     rep.add_argument("--quick", action="store_true", help="a few seeds, short runs (minutes)")
     _add_sweep_options(rep)
     rep.set_defaults(func=cmd_reproduce)

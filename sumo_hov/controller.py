@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sumo_hov.acc import lag_factors, vehicle_step
+from sumo_hov.acc import held_demand, lag_factors, mid_lag_factor, vehicle_step
 from sumo_hov.config import ModelParams
 from sumo_hov.merge import (
     appendix_a_release,
@@ -173,6 +173,7 @@ class SiteLogic:
         if att is None:
             self._place_next(t)
             att = self.attempt
+            self.read_m()  # the new head, if it is there already, is held from this step on
         self._sample_queue(t)
         if att is None or self.m is None:
             return
@@ -233,7 +234,7 @@ class SiteLogic:
 
     def _region_tick(self, t, view: _View, att: Attempt, x_m: float, v_m: float, overrides) -> None:
         p, site = self.p, self.site
-        if x_m + v_m * self.ctrl.dt >= site.merge_length:
+        if x_m + v_m * self.ctrl.dt * self.ctrl._every >= site.merge_length:  # would pass L before the next tick
             self.ctrl.session.remove_vehicle(att.vid)
             self.stats.failed_merges += 1
             self._event(t, "failed", att.vid, x_m, v_m)
@@ -412,6 +413,7 @@ class HovController:
         self._av_types = frozenset(av_types)
         self._d_prime = params.brake_factor * params.d_max
         self._decay, self._gain = lag_factors(step_length, params.tau)
+        self._mid_lag = mid_lag_factor(step_length, params.tau)
         av_lanes = sites[0].av_lanes
         if any(dict(site.av_lanes) != dict(av_lanes) for site in sites):
             raise ValueError("all merge sites must share one AV lane (the same lanes and offsets)")
@@ -487,10 +489,11 @@ class HovController:
                 self.session.take_control(vid)
                 for logic in self.sites:
                     for att in (logic.attempt, logic.next_attempt):
-                        if att is not None and vid == att.vid:
+                        if att is not None and vid == att.vid:  # a placed head: at rest at x_g from now on
                             att.head_at = t
                             att.phase = "waiting"
-                            self._ramp_state[vid] = [0.0, np.nan, np.nan]
+                            self._ramp_state[vid] = [0.0, 0.0, np.nan]
+                            self._getters[2](vid, 0.0)
         for vid in arrived:
             self._foreign.discard(vid)
             for logic in self._demand_sites:
@@ -577,7 +580,7 @@ class HovController:
             todo = sorted(todo)  # line-up order: the sums of Eqs. (6)-(7) add in a fixed order
         else:
             todo = range(n)
-        alpha_h, d, h, k, xi, d_max, a_max = p.alpha / p.h, p.D, p.h, p.k, p.xi, p.d_max, p.a_max
+        d_max, a_max, mid_lag = p.d_max, p.a_max, self._mid_lag
         v_max, dt, length, d_prime = p.v_max, self.dt, p.vehicle_length, self._d_prime
         decay, gain = self._decay, self._gain
         v_lo, v_hi = -_TOL, v_max + _TOL
@@ -594,10 +597,10 @@ class HovController:
             st[2] = v
             if v < v_lo or v > v_hi:
                 stats.speed_violations += 1
-            # command: Eq. (1), the same expression as acc.acc_demand, in floats
+            # command: Eq. (1) at the middle of the step, held over it
             if i + 1 < n:
                 x_lead = xs[i + 1]
-                a_des = alpha_h * (x_lead - x - d - h * v) + k * (vs[i + 1] - v) - xi * a
+                a_des = held_demand(x_lead, vs[i + 1], state[ids[i + 1]][0], x, v, a, dt, mid_lag, p)
                 gap = (x_lead - x) - length
                 if gap < stats.min_gap:
                     stats.min_gap = gap

@@ -116,13 +116,15 @@ def ramp_arrivals(duration: float, veh_per_h: float, rng: np.random.Generator) -
 def insertion(times: np.ndarray, step: float, base_pos: float, v_max: float) -> tuple[np.ndarray, np.ndarray]:
     """SUMO depart times and positions that realise the scheduled entry times exactly.
 
-    SUMO inserts at step boundaries, so a vehicle scheduled at t_s departs at the next
-    boundary t_k >= t_s already advanced by v_max (t_k - t_s): then every vehicle's position
-    at every step is exactly base_pos + v_max (t - t_s).
+    SUMO inserts a vehicle with depart = t during the step from t to t + step, after that
+    step's movements: the first time it is seen (``simulation.getTime()`` after the step)
+    is t + step, at its departPos, unmoved. So a vehicle scheduled at t_s is first seen at
+    the first step time T >= t_s (T >= step), departs at T - step, and stands already
+    advanced by v_max (T - t_s): then every vehicle's position at every step time t is
+    exactly base_pos + v_max (t - t_s), whatever the step length.
     """
-    k = np.ceil(times / step - 1e-9)
-    depart = k * step
-    return depart, base_pos + v_max * (depart - times)
+    seen = np.maximum(np.ceil(times / step - 1e-9), 1.0) * step
+    return seen - step, base_pos + v_max * (seen - times)
 
 
 def _vtype(type_id: str, vclass: str, p: ModelParams, **extra: str) -> str:

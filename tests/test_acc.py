@@ -1,4 +1,4 @@
-"""Eqs. (1)-(3), (5) and the Appendix A constants, without SUMO."""
+"""Eqs. (1)-(3), (5), their time integration and the Appendix A constants, without SUMO."""
 
 import math
 
@@ -11,9 +11,11 @@ from sumo_hov.acc import (
     appendix_a_max_decel,
     clip_demand,
     follow_demand,
+    held_demand,
     integrate_step,
     lag_factors,
     lag_step,
+    mid_lag_factor,
     vehicle_step,
 )
 from sumo_hov.config import ModelParams
@@ -110,16 +112,19 @@ def test_one_vehicle_follows_the_analytic_response_to_a_step_in_demand_at_any_st
         assert abs(x - x_exact) <= abs(a0 - a_des) * dt * dt / 12 + 1e-9
 
 
-def _platoon(dt: float, n: int = 6, t_end: float = 30.0) -> dict[float, np.ndarray]:
-    """Speeds every 0.1 s of a platoon whose leader brakes at d_max for 3 s, then recovers."""
+def _platoon(dt: float, n: int = 6, t_end: float = 30.0) -> dict[int, np.ndarray]:
+    """Speeds every 0.1 s of a platoon whose leader brakes at d_max for 3 s, then recovers,
+    stepped as the controller steps it: Eq. (1) at mid-step held (held_demand), Eq. (3a),
+    the exact lag and speed integral, and SUMO's ballistic positions."""
     v, a = np.full(n, P.v_max), np.zeros(n)
     x = -np.arange(n)[::-1] * (P.h * P.v_max + P.D)  # index n - 1 leads
+    mid_lag = mid_lag_factor(dt, P.tau)
     every, out = round(0.1 / dt), {}
     for k in range(round(t_end / dt) + 1):
         if k % every == 0:
             out[k // every] = v.copy()
-        x_lead, v_lead = np.append(x[1:], np.inf), np.append(v[1:], P.v_max)
-        a_des = follow_demand(x_lead, v_lead, x, v, a, P)
+        x_lead, v_lead, a_lead = np.append(x[1:], np.inf), np.append(v[1:], P.v_max), np.append(a[1:], 0.0)
+        a_des = clip_demand(held_demand(x_lead, v_lead, a_lead, x, v, a, dt, mid_lag, P), P)
         if 2.0 <= k * dt < 5.0:
             a_des[-1] = -P.d_max
         v_new, a = integrate_step(v, a, a_des, dt, P.tau, P.v_max)
@@ -128,13 +133,47 @@ def _platoon(dt: float, n: int = 6, t_end: float = 30.0) -> dict[float, np.ndarr
     return out
 
 
-def test_a_platoon_converges_at_first_order_as_the_step_shrinks():
-    """The speed integral is exact; the ACC demand, held over a step, makes the loop first order."""
+def test_a_platoon_converges_at_second_order_as_the_step_shrinks():
+    """The speed integral is exact and the demand held over a step is Eq. (1) at its
+    midpoint, so the whole loop is second order: halving the step quarters the error."""
     ref = _platoon(0.00625)
     errors = [max(np.max(np.abs(run[i] - ref[i])) for i in run) for run in map(_platoon, (0.1, 0.05, 0.025))]
-    assert errors[0] < 0.2  # [m/s] at 0.1 s
+    assert errors[0] < 0.02  # [m/s] at 0.1 s
     for coarse, fine in zip(errors, errors[1:], strict=False):
-        assert 1.8 < coarse / fine < 2.8  # halving the step halves the error (2 + the reference's own error)
+        assert 3.5 < coarse / fine < 4.6
+
+
+def test_holding_the_start_of_step_demand_would_be_only_first_order():
+    """The reason for held_demand: Eq. (1) at the start of each step halves the error only."""
+
+    def start_of_step(dt):
+        v, a = np.full(6, P.v_max), np.zeros(6)
+        x = -np.arange(6)[::-1] * (P.h * P.v_max + P.D)
+        out = {}
+        for k in range(round(30.0 / dt) + 1):
+            if k % round(0.1 / dt) == 0:
+                out[k // round(0.1 / dt)] = v.copy()
+            a_des = follow_demand(np.append(x[1:], np.inf), np.append(v[1:], P.v_max), x, v, a, P)
+            if 2.0 <= k * dt < 5.0:
+                a_des[-1] = -P.d_max
+            v_new, a = integrate_step(v, a, a_des, dt, P.tau, P.v_max)
+            x, v = x + 0.5 * (v + v_new) * dt, v_new
+        return out
+
+    ref = _platoon(0.00625)
+    errors = [max(np.max(np.abs(run[i] - ref[i])) for i in run) for run in map(start_of_step, (0.1, 0.05))]
+    assert errors[0] > 0.1 and 1.8 < errors[0] / errors[1] < 2.6
+
+
+def test_the_held_demand_is_eq_1_at_equilibrium_up_to_the_implicit_xi_factor():
+    mid_lag = mid_lag_factor(0.1, P.tau)
+    x_lead = 100.0 + P.D + P.h * 30.0 - 4.0  # 4 m short, equal speeds, no acceleration
+    held = held_demand(x_lead, 30.0, 0.0, 100.0, 30.0, 0.0, 0.1, mid_lag, P)
+    assert held == pytest.approx(acc_demand(x_lead, 30.0, 100.0, 30.0, 0.0, P) / (1 + P.xi * mid_lag))
+    # with the lead braking, the midpoint sees a smaller gap and speed difference than the start
+    braking = held_demand(x_lead, 30.0, -2.0, 100.0, 30.0, 0.0, 0.1, mid_lag, P)
+    assert braking < held
+    assert held_demand(np.inf, 38.0, 0.0, 0.0, 20.0, 0.0, 0.1, mid_lag, P) == np.inf
 
 
 def test_appendix_a_time_scale_is_two_seconds_for_table_1():

@@ -1,6 +1,7 @@
 """Scenario loading and validation."""
 
 import dataclasses
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -36,14 +37,21 @@ def test_shipped_default_scenario_file_equals_the_embedded_default():
     assert load_scenario(ROOT / "scenarios" / "default.toml") == Scenario()
 
 
-SWEEPS = {"fig3.toml", "fig4.toml", "fig5.toml"}
+def _is_sweep(path: Path) -> bool:
+    return "grid" in tomllib.loads(path.read_text(encoding="utf-8"))
 
 
-@pytest.mark.parametrize(
-    "path", sorted(p for p in (ROOT / "scenarios").glob("*.toml") if p.name not in SWEEPS), ids=lambda p: p.name
-)
-def test_every_shipped_scenario_loads(path):
-    load_scenario(path)
+@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.name)
+def test_every_shipped_scenario_and_sweep_file_loads_with_every_run_valid(path):
+    from sumo_hov.batch import load_sweep
+
+    if _is_sweep(path):
+        sweep = load_sweep(path)
+        runs = sweep.runs()
+        assert len(runs) == len(sweep.labelled_points()) * sweep.seeds >= 2
+        assert len({run.run_id for run in runs}) == len(runs)
+    else:
+        assert isinstance(load_scenario(path), Scenario)
 
 
 def test_validation_runs_in_post_init():

@@ -71,14 +71,17 @@ def test_same_seed_gives_the_same_demand_and_different_seeds_differ():
     assert sumo_seed(5) == sumo_seed(5) != sumo_seed(6)
 
 
-def test_insertion_positions_keep_the_scheduled_spacing_at_every_step():
-    times = np.array([0.0, 1.1973684, 2.3947368, 7.123])
-    depart, pos = insertion(times, 0.1, 5.0, 38.0)
-    assert np.allclose(np.round(depart / 0.1), depart / 0.1)
-    assert np.all(depart >= times - 1e-12) and np.all(depart - times < 0.1)
-    # position at a common time t: pos + v (t - depart) = 5 + v (t - t_s)
-    t = 10.0
-    assert np.allclose(pos + 38.0 * (t - depart), 5.0 + 38.0 * (t - times))
+@pytest.mark.parametrize("step", [0.1, 0.05, 0.025, 0.3])
+def test_insertion_puts_each_vehicle_where_its_schedule_says_at_every_step_time(step):
+    """SUMO first shows a vehicle one step after its depart time, unmoved, at departPos."""
+    times = np.array([0.0, 0.01, 1.1973684, 2.3947368, 7.123])
+    depart, pos = insertion(times, step, 5.0, 38.0)
+    seen = depart + step
+    assert np.allclose(np.round(depart / step), depart / step) and np.all(depart >= 0.0)
+    assert np.all(seen >= times - 1e-12) and np.all(seen - times < step + 1e-12)
+    # position at a common step time t: pos + v (t - seen) = 5 + v (t - t_s)
+    t = 30.0
+    assert np.allclose(pos + 38.0 * (t - seen), 5.0 + 38.0 * (t - times))
 
 
 def test_ramp_arrivals_are_poisson_at_the_requested_rate():

@@ -243,3 +243,28 @@ def test_the_next_ramp_vehicle_stands_at_x_g_when_its_predecessor_merges(tmp_pat
         nxt = m.rsplit(".", 1)[0] + f".{n + 1}"
         assert on_lane[m] == pytest.approx(ordered[m] + step)
         assert head_at[nxt] == pytest.approx(ordered[m] + delay + step)
+
+
+def test_mainline_positions_at_a_given_time_do_not_depend_on_the_step_length(tmp_path):
+    """SUMO's positions of the same seed's vehicles under the controller at the same time, at
+    0.1 and 0.025 s steps, before any merge (a one-step insertion lag once shifted the whole
+    stream by v_max x step)."""
+    from sumo_hov.controller import HovController
+    from sumo_hov.sim import Session
+    from sumo_hov.site import MergeSite
+
+    seen, t_end = {}, 20.0
+    for step in (0.1, 0.025):
+        s = Scenario().with_values({"duration": 30.0, "step_length": step})
+        spec, cfg = prepare(s, tmp_path / f"s{step}")
+        with Session(["-c", str(cfg)]) as session:
+            ctrl = HovController(session, [MergeSite.from_spec(spec)], s.model, step)
+            for _ in range(round(t_end / step)):
+                session.step()
+                ctrl.step()
+            assert ctrl.merges == 0
+            api = session.api
+            seen[step] = {v: api.vehicle.getLanePosition(v) for v in api.vehicle.getIDList() if v.startswith("av")}
+    assert len(seen[0.1]) > 10 and seen[0.1].keys() == seen[0.025].keys()
+    for vid, x in seen[0.1].items():
+        assert seen[0.025][vid] == pytest.approx(x, abs=1e-6)
