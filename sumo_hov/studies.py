@@ -102,7 +102,7 @@ def convergence_markdown(table: pd.DataFrame, ok: bool) -> str:
             for m in ("t_ave_s", "d_tot", "a_tot", "merge_rate_per_s")
         ]
         lines.append(
-            f"| {r['t_v']:g} | {r['from_step_s']:g} → {r['to_step_s']:g} | {r['n']} | " + " | ".join(cells) + " |"
+            f"| {r['t_v']:g} | {r['from_step_s']:g} → {r['to_step_s']:g} | {int(r['n'])} | " + " | ".join(cells) + " |"
         )
     lines.append("")
     lines.append(f"Criteria {'hold' if ok else 'FAIL'}: paired mean change within the limit in brackets.")
@@ -140,5 +140,5 @@ def ablation_markdown(table: pd.DataFrame) -> str:
             f"{r[f'{m}_ref']:.1f} → {r[f'{m}_ref'] + r[f'{m}_diff']:.1f}"
             for m in ("appendix_a_brakings", "failed_merges")
         ]
-        lines.append(f"| {r['variant']} | {r['t_v']:g} | {r['n']} | " + " | ".join(rel + absolute) + " |")
+        lines.append(f"| {r['variant']} | {r['t_v']:g} | {int(r['n'])} | " + " | ".join(rel + absolute) + " |")
     return "\n".join(lines) + "\n"
