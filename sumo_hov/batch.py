@@ -309,7 +309,10 @@ def _local_executor(jobs: int) -> Callable[[list[dict], float], Iterable[dict]]:
 
 
 def _dask_executor(address: str | None) -> Callable[[list[dict], float], Iterable[dict]]:
-    from dask.distributed import Client, LocalCluster, as_completed
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ConfigError('--dask needs Dask: pip install "sumo-hov[dask]"') from None
 
     def execute(specs: list[dict], timeout_s: float) -> Iterable[dict]:
         cluster = None

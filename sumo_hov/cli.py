@@ -1,4 +1,10 @@
-"""Command line: ``sumo-hov run``, ``sumo-hov keys`` and ``sumo-hov networks``."""
+"""sumo-hov: Davis's optimal merging into a dedicated AV lane, in SUMO.
+
+Commands: run (one scenario), sweep (a grid x seeds, restartable), plot and report (a sweep
+folder's figure and table), reproduce (the paper's Figs. 3-5, the step-length convergence
+study, the ablation of readings), keys (every scenario key), networks (regenerate the
+shipped networks). `sumo-hov COMMAND --help` describes each.
+"""
 
 from __future__ import annotations
 
@@ -120,10 +126,12 @@ def cmd_networks(args: argparse.Namespace) -> int:
 
 
 def _scenarios_dir() -> Path:
-    """The scenarios/ folder of the source checkout (sweep files reference it)."""
-    folder = Path(__file__).resolve().parents[1] / "scenarios"
-    if not folder.is_dir():
-        raise ConfigError(f"{folder}: not found; reproduce needs the scenarios/ folder of a source checkout")
+    """The shipped scenario and sweep files (package data: also in a wheel install)."""
+    from importlib.resources import files
+
+    folder = Path(str(files("sumo_hov") / "scenarios"))
+    if not (folder / "fig3.toml").is_file():
+        raise ConfigError(f"{folder}: the shipped scenarios are missing; reinstall sumo-hov")
     return folder
 
 
@@ -241,10 +249,29 @@ def _add_sweep_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--retry-failed", action="store_true", help="run failed runs again")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="sumo-hov", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="run one scenario")
+COMMANDS = {
+    "run": ("run one scenario",
+            "Run one scenario (default: the embedded Fig. 3 setting at T_v = 2.5 s) into an output folder and "
+            "print its metrics. Exit codes: 0 done, 2 bad input, 1 a SUMO stage failed, 3 (--strict) a safety "
+            "invariant was broken."),
+    "sweep": ("run a grid of scenarios x seeds (restartable)",
+              "Run every grid point x seed of a sweep file, one process per run, on all local cores or on Dask; "
+              "a killed sweep started again runs only the missing runs. Writes results.parquet and "
+              "summary.parquet."),
+    "plot": ("draw a sweep folder's figure", "Draw the paper's figure (or a generic one) of a finished sweep folder."),
+    "report": ("print a sweep's summary as a Markdown table", "Print the summary of a sweep folder as Markdown."),
+    "reproduce": ("the paper's Figs. 3-5, the step-length convergence study, the ablation of readings",
+                  "Sweep and plot one of the paper's figures (fig3, fig4, fig5, all) at the paper's protocol, or "
+                  "run a paired study: convergence (step lengths 0.1, 0.05, 0.025 s) or ablation (each reading of "
+                  "the paper against the defaults), printing its table. --quick runs a few short seeds."),
+    "keys": ("list every scenario key", "List every scenario key with its default, unit, range and meaning."),
+    "networks": ("regenerate the shipped networks", "Regenerate the plain-XML sources and built nets of the "
+                 "shipped geometry into FOLDER."),
+}  # fmt: skip
+"""Each command's one-line help and its --help description."""
+
+
+def _add_run_options(run: argparse.ArgumentParser) -> None:
     run.add_argument("scenario", nargs="?", help="scenario TOML (default: the embedded Fig. 3 setting)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key")
     run.add_argument("--seed", type=int, help="run seed (run.seed)")
@@ -254,30 +281,30 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default: runs/run-<time>-seed<N>)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
     run.add_argument("--strict", action="store_true", help="exit with code 3 if a safety invariant was violated")
-    run.set_defaults(func=cmd_run)
-    sweep = sub.add_parser("sweep", help="run a grid of scenarios x seeds (restartable)")
-    sweep.add_argument("sweep", help="sweep TOML (see scenarios/fig3.toml)")
-    _add_sweep_options(sweep)
-    sweep.set_defaults(func=cmd_sweep)
-    plot = sub.add_parser("plot", help="draw the paper's figures from a sweep folder")
-    plot.add_argument("folder")
-    plot.set_defaults(func=cmd_plot)
-    report = sub.add_parser("report", help="print a sweep's summary as a Markdown table")
-    report.add_argument("folder")
-    report.set_defaults(func=cmd_report)
-    rep = sub.add_parser(
-        "reproduce",
-        help="sweep and plot the paper's Figs. 3-5; the step-length convergence study; the ablation of readings",
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from sumo_hov import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="sumo-hov", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    rep.add_argument("figure", choices=("fig3", "fig4", "fig5", "all", *STUDIES))
-    rep.add_argument("--quick", action="store_true", help="a few seeds, short runs (minutes)")
-    _add_sweep_options(rep)
-    rep.set_defaults(func=cmd_reproduce)
-    keys = sub.add_parser("keys", help="list every scenario key with unit, range and meaning")
-    keys.set_defaults(func=cmd_keys)
-    nets = sub.add_parser("networks", help="regenerate the shipped networks")
-    nets.add_argument("folder", nargs="?", default="networks")
-    nets.set_defaults(func=cmd_networks)
+    parser.add_argument("--version", action="version", version=f"sumo-hov {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    cmd = {name: sub.add_parser(name, help=short, description=long) for name, (short, long) in COMMANDS.items()}
+    _add_run_options(cmd["run"])
+    cmd["sweep"].add_argument("sweep", help="sweep TOML (see scenarios/fig3.toml)")
+    _add_sweep_options(cmd["sweep"])
+    for name in ("plot", "report"):
+        cmd[name].add_argument("folder", help="a sweep's output folder")
+    cmd["reproduce"].add_argument("figure", choices=("fig3", "fig4", "fig5", "all", *STUDIES))
+    cmd["reproduce"].add_argument("--quick", action="store_true", help="a few seeds, short runs (minutes)")
+    _add_sweep_options(cmd["reproduce"])
+    cmd["networks"].add_argument("folder", nargs="?", default="networks")
+    handlers = {"run": cmd_run, "sweep": cmd_sweep, "plot": cmd_plot, "report": cmd_report,
+                "reproduce": cmd_reproduce, "keys": cmd_keys, "networks": cmd_networks}  # fmt: skip
+    for name, func in handlers.items():
+        cmd[name].set_defaults(func=func)
     return parser
 
 

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from conftest import REQUIRED_KEYS
@@ -83,3 +84,42 @@ def test_run_prints_a_readable_table(tmp_path, capsys):
     assert main(["run", "--duration", "30", "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "t_ave" in out and "merge rate" in out and "collisions" in out
+
+
+def test_version_and_every_command_has_its_own_help(capsys):
+    from sumo_hov import __version__
+    from sumo_hov.cli import COMMANDS, main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == f"sumo-hov {__version__}"
+    for name, (_, description) in COMMANDS.items():
+        with pytest.raises(SystemExit):
+            main([name, "--help"])
+        assert " ".join(description.split()[:4]) in " ".join(capsys.readouterr().out.split())
+
+
+@pytest.mark.sumo
+def test_reproduce_works_from_a_wheel_installed_outside_the_checkout(tmp_path):
+    """Built wheel (not editable) in a venv that reuses the installed dependencies, run from
+    a folder outside the checkout: the shipped sweep files come from the package."""
+    import venv
+
+    root = Path(__file__).resolve().parents[1]
+    wheels = tmp_path / "wheels"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(root)],
+                   check=True, capture_output=True)  # fmt: skip
+    env_dir = tmp_path / "venv"
+    venv.EnvBuilder(system_site_packages=True, with_pip=True).create(env_dir)
+    python = env_dir / "bin" / "python"
+    wheel = next(wheels.glob("sumo_hov-*.whl"))
+    subprocess.run([python, "-m", "pip", "install", "--no-deps", "-q", str(wheel)], check=True, capture_output=True)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    where = subprocess.run([python, "-c", "import sumo_hov; print(sumo_hov.__file__)"], cwd=work,
+                           capture_output=True, text=True, check=True).stdout  # fmt: skip
+    assert str(env_dir) in where
+    run = subprocess.run([python, "-m", "sumo_hov", "reproduce", "fig3", "--quick", "--seeds", "1", "--jobs", "2",
+                          "--out", "out"], cwd=work, capture_output=True, text=True)  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert (work / "out" / "fig3-quick" / "figures" / "fig3.png").is_file()
