@@ -268,3 +268,17 @@ def test_mainline_positions_at_a_given_time_do_not_depend_on_the_step_length(tmp
     assert len(seen[0.1]) > 10 and seen[0.1].keys() == seen[0.025].keys()
     for vid, x in seen[0.1].items():
         assert seen[0.025][vid] == pytest.approx(x, abs=1e-6)
+
+
+def test_with_appendix_a_acting_no_vehicle_decelerates_beyond_its_braking_rate(tmp_path):
+    """T_v = 0 makes b brake hard after some merges: Appendix A must act, and no AV-lane
+    vehicle may then decelerate faster than d'_max = brake_factor x d_max (Eq. 3a and App. A)."""
+    s = Scenario().with_values({"t_v": 0.0, "duration": 600.0, "seed": 641960869})
+    result = run_scenario(s, tmp_path)
+    d_prime = s.model.brake_factor * s.model.d_max
+    assert result["appendix_a_brakings"] >= 2
+    assert s.model.d_max < result["max_decel_mps2"] <= d_prime + 1e-9
+    assert result["collisions"] == 0 and result["negative_gaps"] == 0
+    starts = [e for e in _events(tmp_path) if e["event"] == "appendix_a_start"]
+    ends = {e["vehicle"] for e in _events(tmp_path) if e["event"] == "appendix_a_end"}
+    assert {e["vehicle"] for e in starts} <= ends  # every episode ended within the run
