@@ -9,6 +9,7 @@ expose the same API, so one code path serves both; the backend is an explicit ar
 from __future__ import annotations
 
 import itertools
+from bisect import bisect_left
 from collections.abc import Callable
 
 _labels = itertools.count()
@@ -108,6 +109,7 @@ class Session:
         self._get_arrived = pick("simulation_getArrivedIDList", api.simulation.getArrivedIDList)
         self._by_subscription = self.backend != "libsumo"
         self._results = None
+        self._view_getters = None
 
     @property
     def api(self):
@@ -189,6 +191,12 @@ class Session:
             return self.position, self.speed, self.set_speed
         return self._get_pos, self._get_speed, self._set_speed
 
+    def lane_view(self, ids, index, counts, offsets, v_max: float, active_ids=None) -> LaneView:
+        """The AV lane after this step as a :class:`LaneView` (positions and speeds read lazily)."""
+        if self._view_getters is None:
+            self._view_getters = self.getters()
+        return LaneView(ids, index, counts, offsets, self._view_getters, v_max, active_ids)
+
     def _subscribed(self, vid: str) -> dict:
         if self._results is None:
             self._results = self._api.vehicle.getAllSubscriptionResults()
@@ -253,3 +261,103 @@ class Session:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class LaneView:
+    """The AV lane after a step: its line-up (vehicles in increasing s) and, read from SUMO
+    on first use, each vehicle's s and speed. A vehicle that is not active cruises at
+    exactly v_max, so its speed needs no read."""
+
+    __slots__ = ("ids", "index", "active_ids", "_counts", "_offsets", "_x", "_v", "_position", "_speed", "_v_max")
+
+    def __init__(self, ids, index, counts, offsets, getters, v_max: float, active_ids=None):
+        """``getters`` are the session's position and speed getters (:meth:`Session.getters`)."""
+        self.ids: tuple[str, ...] = ids
+        self.index: dict[str, int] = index
+        self.active_ids: set[str] | None = active_ids
+        """The active vehicles at the start of the step (None: treat all as active, read every speed)."""
+        self._counts = counts
+        self._offsets = offsets
+        self._x: dict[int, float] = {}
+        self._v: dict[int, float] = {}
+        self._position, self._speed = getters[0], getters[1]
+        self._v_max = v_max
+
+    def x(self, i: int) -> float:
+        """s of the front bumper of vehicle ``i`` [m]: lane position plus its lane's offset."""
+        x = self._x.get(i)
+        if x is None:
+            lane, first = 0, self._counts[0]
+            while i >= first:
+                lane += 1
+                first += self._counts[lane]
+            x = self._x[i] = self._position(self.ids[i]) + self._offsets[lane]
+        return x
+
+    def v(self, i: int) -> float:
+        """Speed of vehicle ``i`` [m/s]."""
+        v = self._v.get(i)
+        if v is None:
+            vid = self.ids[i]
+            if self.active_ids is not None and vid not in self.active_ids:
+                return self._v_max  # settled: it cruises at exactly v_max
+            v = self._v[i] = self._speed(vid)
+        return v
+
+    def read(self, indices: list[int]) -> tuple[dict[int, float], dict[int, float]]:
+        """s and speed of the vehicles ``indices`` (increasing), as {index: value}."""
+        cache, vcache, ids, counts, offsets = self._x, self._v, self.ids, self._counts, self._offsets
+        position, speed, settled = self._position, self._speed, self.active_ids
+        lane, end = 0, counts[0]
+        for i in indices:
+            if i not in cache:
+                while i >= end:
+                    lane += 1
+                    end += counts[lane]
+                cache[i] = position(ids[i]) + offsets[lane]
+            if i not in vcache:
+                if settled is not None and ids[i] not in settled:
+                    vcache[i] = self._v_max  # settled: it cruises at exactly v_max
+                else:
+                    vcache[i] = speed(ids[i])
+        return cache, vcache
+
+    def upstream_of(self, s0: float) -> tuple[list[float], list[float]]:
+        """x = s - s0 and speeds of the vehicles upstream of s0, and of the first at or past it."""
+        # read lane by lane in bulk up to the first lane whose last vehicle is at or past s0
+        cache, ids, first = self._x, self.ids, 0
+        for count, offset in zip(self._counts, self._offsets, strict=True):
+            last = first + count
+            missing = [i for i in range(first, last) if i not in cache]
+            if missing:
+                pos = map(self._position, [ids[i] for i in missing])
+                cache.update(zip(missing, [p + offset for p in pos], strict=True))
+            if count and cache[last - 1] >= s0:
+                break
+            first = last
+        xs = []
+        for i in range(len(ids)):
+            x = cache[i] - s0
+            xs.append(x)
+            if x >= 0.0:
+                break
+        n = len(xs)
+        if self.active_ids is None:
+            return xs, [self.v(i) for i in range(n)]
+        vs = [self._v_max] * n  # settled vehicles cruise at v_max; read the active ones
+        for vid in self.active_ids:
+            i = self.index[vid]
+            if i < n:
+                vs[i] = self.v(i)
+        return xs, vs
+
+    def active_below(self, n: int) -> frozenset[int]:
+        """Indices of the active vehicles among the first ``n``."""
+        if self.active_ids is None:
+            return frozenset(range(min(n, len(self.ids))))
+        index = self.index
+        return frozenset(i for i in map(index.__getitem__, self.active_ids) if i < n)
+
+    def first_at_or_after(self, x: float, s0: float) -> int:
+        """Index of the first vehicle with s - s0 >= x (len(ids) if none), by bisection."""
+        return bisect_left(range(len(self.ids)), x, key=lambda i: self.x(i) - s0)

@@ -168,7 +168,7 @@ def test_skipping_settled_vehicles_is_exact_on_a_corridor_with_two_ramps_and_jun
         while api.simulation.getTime() < 300.0:
             api.simulationStep()
             ctrl.step()
-            assert ctrl._ids == ctrl.session.lane_vehicles(ctrl._av_lanes)[0]  # the line-up SUMO has
+            assert ctrl.lineup.ids == ctrl.session.lane_vehicles(ctrl._av_lanes)[0]  # the line-up SUMO has
         results.append((ctrl.events, ctrl.lane_metrics(), ctrl.site_metrics(), ctrl.updates))
         api.close()
     (events, lane, sites, fast_updates), (events_full, lane_full, sites_full, full_updates) = results

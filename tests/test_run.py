@@ -234,7 +234,7 @@ def test_the_next_ramp_vehicle_stands_at_x_g_when_its_predecessor_merges(tmp_pat
             for att in (logic.attempt, logic.next_attempt):
                 if att is not None and att.head_at is not None:
                     head_at.setdefault(att.vid, att.head_at)
-            for vid in ctrl._index:
+            for vid in ctrl.lineup.index:
                 on_lane.setdefault(vid, session.time())
     ordered = {e["vehicle"]: e["time"] for e in ctrl.events if e["event"] == "merge"}
     assert len(ordered) >= 5

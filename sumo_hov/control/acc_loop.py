@@ -1,0 +1,120 @@
+"""The ACC law on the AV lane: measure, then command, every AV whose update is not a no-op.
+
+For each such AV: the integrands of Eqs. (6)-(7) and the safety checks from the speeds
+SUMO reports, then Eq. (1) held over the step at its midpoint (``acc.held_demand``),
+Eq. (3a), the sites' overrides (Eqs. 13, 16) and Appendix A braking, the exact step of
+Eqs. (2)-(3b) (``acc.vehicle_step``), and a speed command where the speed changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from sumo_hov.acc import held_demand, vehicle_step
+from sumo_hov.config import ModelParams
+from sumo_hov.control.lineup import LineUp
+from sumo_hov.control.records import LaneStats, StepTiming
+
+_TOL = 1e-9
+SETTLE_DEMAND = 1e-8
+"""[m/s^2] Largest negative demand of a vehicle that may settle: far above the noise of
+SUMO's positions (~1e-13 m x alpha/h), far below the ~1e-7 at which a demand could move
+a speed by SPEED_SNAP in one 0.1 s step (the speed change of a first step from a = 0 is
+a^d (dt - tau (1 - e^(-dt/tau)))). Whether a vehicle settles is decided on the outcome of
+its update, so this is a threshold for speed, not for correctness."""
+
+
+def _sum(values: list[float]) -> float:
+    """The sum numpy's reduction gives (the reference's order), without numpy for 1 or 2."""
+    if len(values) <= 2:
+        return values[0] + values[1] if len(values) == 2 else values[0]
+    return float(np.sum(values))
+
+
+class AccLoop:
+    """One step of the ACC law over a :class:`LineUp`, measuring into a :class:`LaneStats`."""
+
+    def __init__(self, p: ModelParams, timing: StepTiming, set_speed: Callable[[str, float], None], skip: bool):
+        self.p, self.timing, self._set_speed, self.skip = p, timing, set_speed, skip
+        self.stats = LaneStats()
+        self.updates = 0
+        """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
+        self._d_prime = p.brake_factor * p.d_max
+
+    def todo(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int]):
+        """Line-up indices to update this step, in line-up order (the sums of Eqs. 6-7 add in
+        a fixed order): the active AVs, their followers and the overridden ones; all if not
+        skipping."""
+        if not self.skip:
+            return range(len(view.ids))
+        index = view.index
+        todo = {index[vid] for vid in view.active_ids}
+        todo.update([i - 1 for i in todo if i > 0])
+        todo.update(overrides)
+        todo.update(braking)
+        return sorted(todo)
+
+    def run(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int]) -> None:
+        """Update every AV of :meth:`todo`; ``overrides`` and ``braking`` by line-up index."""
+        p, ids, state, active = self.p, view.ids, lineup.state, lineup.active
+        n = len(ids)
+        todo = self.todo(view, lineup, overrides, braking)
+        d_max, a_max, v_max, length, d_prime = p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime
+        dt, decay, gain, mid_lag = self.timing.dt, self.timing.decay, self.timing.gain, self.timing.mid_lag
+        v_lo, v_hi = -_TOL, v_max + _TOL
+        stats, set_speed = self.stats, self._set_speed
+        xs, vs = view.read(sorted({*todo, *(i + 1 for i in todo if i + 1 < n)}))
+        acc = []
+        for i in todo:
+            vid = ids[i]
+            st = state[vid]
+            x, v, a = xs[i], vs[i], st.a
+            # measure (Eqs. 6-7 and the safety checks)
+            if st.v_seen is not None and v != st.v_seen:
+                acc.append((v - st.v_seen) / dt)
+            st.v_seen = v
+            if v < v_lo or v > v_hi:
+                stats.speed_violations += 1
+            # command: Eq. (1) at the middle of the step, held over it
+            if i + 1 < n:
+                x_lead = xs[i + 1]
+                a_des = held_demand(x_lead, vs[i + 1], state[ids[i + 1]].a, x, v, a, dt, mid_lag, p)
+                gap = (x_lead - x) - length
+                if gap < stats.min_gap:
+                    stats.min_gap = gap
+                if gap < 0:
+                    stats.negative_gaps += 1
+            else:
+                a_des = np.inf  # free road
+            a_des = min(max(a_des, -d_max), a_max)  # Eq. (3a)
+            if overrides and i in overrides:
+                a_des = min(a_des, overrides[i])
+            if braking and i in braking:
+                a_des = -d_prime
+            v_new, a_new = vehicle_step(v, a, a_des, dt, decay, gain, v_max)  # Eqs. (2), (3b)
+            st.a = a_new
+            if v_new != st.v_set:
+                set_speed(vid, v_new)
+                st.v_set = v_new
+            if v == v_max and v_new == v_max and a == 0.0 and a_new == 0.0 and a_des >= -SETTLE_DEMAND:
+                active.discard(vid)  # a no-op, and stays one while its leader is settled
+            else:
+                active.add(vid)
+        self.updates += len(todo)
+        if acc:
+            self._add_accelerations(acc)
+
+    def _add_accelerations(self, acc: list[float]) -> None:
+        """Eqs. (6)-(7) integrands of one step, and the largest deceleration."""
+        s, dt = self.stats, self.timing.dt
+        up = [a * a for a in acc if a > 0]
+        down = [a * a for a in acc if a < 0]
+        if up:
+            s.acc_sq += _sum(up) * dt
+        if down:
+            s.dec_sq += _sum(down) * dt
+        lowest = min(acc)
+        if all(a == a for a in acc):  # numpy's min (the reference) is nan if any is nan
+            s.max_decel = max(s.max_decel, -lowest)
