@@ -135,7 +135,7 @@ def ablation_markdown(table: pd.DataFrame) -> str:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for _, r in table.iterrows():
-        rel = [f"{100 * r[f'{m}_rel']:+.1f} ± {100 * r[f'{m}_rel_se']:.1f}%" for m in ABLATION_METRICS[:4]]
+        rel = [f"{100 * r[f'{m}_rel']:+.2f} ± {100 * r[f'{m}_rel_se']:.2f}%" for m in ABLATION_METRICS[:4]]
         absolute = [
             f"{r[f'{m}_ref']:.1f} → {r[f'{m}_ref'] + r[f'{m}_diff']:.1f}"
             for m in ("appendix_a_brakings", "failed_merges")
