@@ -22,8 +22,9 @@ from sumo_hov.batch import (
 )
 from sumo_hov.config import ConfigError
 from sumo_hov.plots import plot_sweep_folder
+from sumo_hov.studies import ablation_table
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -229,3 +230,15 @@ def test_the_summary_prints_as_a_markdown_table(tmp_path):
     table = summary_markdown(tmp_path)
     assert table.splitlines()[0].startswith("| t_v | n | t_ave [s]")
     assert "| 0 | 2 | 0.1500 ± 0.6353 |" in table
+
+
+def test_a_variant_sweep_runs_and_tables_carry_the_variant(tmp_path):
+    from helpers import VARIANTS
+
+    sweep = load_sweep(_write(tmp_path, VARIANTS.replace("seeds = 2", "seeds = 1").replace("[0.0, 2.5]", "[2.5]")))
+    counts = run_sweep(sweep, tmp_path / "out", jobs=2, progress=False)
+    assert counts == {"runs": 3, "ran": 3, "kept": 0, "failed": 0}
+    results = pd.read_parquet(tmp_path / "out" / RESULTS)
+    assert sorted(results["variant"]) == ["default", "late_refill", "printed"]
+    table = ablation_table(results)
+    assert set(table["variant"]) == {"printed", "late_refill"} and (table["n"] == 1).all()

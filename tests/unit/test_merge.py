@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import approach_reference, crossing
 
 from sumo_hov.config import ModelParams
 from sumo_hov.merge import (
@@ -275,39 +276,13 @@ def test_appendix_a_braking_stops_once_speed_difference_is_below_d_prime_times_t
     assert appendix_a_release(0.0, 28.0, -10.0, 27.0, P)
 
 
-def _approach_reference(p: ModelParams, x_g: float) -> tuple[float, float]:
-    """Time and speed at x = 0 of Eq. (12) with the lag of Eq. (2) from rest at x_g, by an
-    independent integrator (scipy's DOP853 at tight tolerance, with an event at x = 0)."""
-    from scipy.integrate import solve_ivp
-
-    v_m0 = expected_entry_speed(x_g, p)
-
-    def rhs(_t, y):
-        return [y[1], y[2], (approach_demand(float(y[1]), v_m0, p) - y[2]) / p.tau]
-
-    def at_zero(_t, y):
-        return y[0]
-
-    at_zero.terminal = True
-    sol = solve_ivp(rhs, (0.0, 100.0), [x_g, 0.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-12,
-                    events=at_zero, max_step=0.01)  # fmt: skip
-    return float(sol.t_events[0][0]), float(sol.y_events[0][0][1])
-
-
-def crossing(t: float, x0: float, v0: float, v1: float, dt: float) -> tuple[float, float]:
-    """Time and speed at x = 0 within a ballistic step from (x0, v0) to speed v1 (x0 < 0)."""
-    acc = (v1 - v0) / dt
-    s = -x0 / v0 if acc == 0.0 else (-v0 + math.sqrt(v0 * v0 - 2.0 * acc * x0)) / acc
-    return t + s, v0 + acc * s
-
-
 @pytest.mark.parametrize("dt", [0.1, 0.05, 0.02])
 def test_the_approach_reaches_x0_when_and_as_fast_as_the_exact_solution_says(dt):
     """Eq. (12) is integrated exactly per step, so the step length only enters through the
     ballistic position update: arrival time and speed at x = 0 within 1e-3 s and 1e-3 m/s."""
     from sumo_hov.merge import approach_step
 
-    t_ref, v_ref = _approach_reference(P, X_G)
+    t_ref, v_ref = approach_reference(P, X_G)
     assert 10.4 < t_ref < 10.6 and 29.3 < v_ref < 29.5  # Table 1: slower than v_m0 = 30 m/s
     v_m0 = expected_entry_speed(X_G, P)
     x, v, a, t = X_G, 0.0, 0.0, 0.0

@@ -4,24 +4,11 @@ import math
 
 import pandas as pd
 import pytest
+from helpers import VARIANTS
 
-from sumo_hov.batch import RESULTS, VARIANT, load_sweep, run_sweep
+from sumo_hov.batch import RESULTS, VARIANT, load_sweep
 from sumo_hov.config import ConfigError
 from sumo_hov.studies import ablation_table, convergence_markdown, convergence_table, paired_effect
-
-VARIANTS = """
-base = "default"
-seeds = 2
-base_seed = 3
-[set]
-duration = 40.0
-[grid]
-t_v = [0.0, 2.5]
-[variants]
-default = {}
-printed = { eq14_with_d = false }
-late_refill = { refill = "merged", "model.brake_factor" = 2.0 }
-"""
 
 
 def _write(tmp_path, text):
@@ -111,17 +98,6 @@ def test_ablation_gives_each_variant_against_the_default_at_each_t_v():
     assert list(table["variant"]) == ["printed", "printed"] and list(table["t_v"]) == [0.0, 2.5]
     assert table["t_ave_s_rel"].tolist() == pytest.approx([0.1, 0.1])
     assert table["d_tot_rel"].tolist() == pytest.approx([0.0, 0.0])
-
-
-@pytest.mark.sumo
-def test_a_variant_sweep_runs_and_tables_carry_the_variant(tmp_path):
-    sweep = load_sweep(_write(tmp_path, VARIANTS.replace("seeds = 2", "seeds = 1").replace("[0.0, 2.5]", "[2.5]")))
-    counts = run_sweep(sweep, tmp_path / "out", jobs=2, progress=False)
-    assert counts == {"runs": 3, "ran": 3, "kept": 0, "failed": 0}
-    results = pd.read_parquet(tmp_path / "out" / RESULTS)
-    assert sorted(results[VARIANT]) == ["default", "late_refill", "printed"]
-    table = ablation_table(results)
-    assert set(table["variant"]) == {"printed", "late_refill"} and (table["n"] == 1).all()
 
 
 def test_reproduce_writes_and_prints_the_study_table_of_a_sweep_folder(tmp_path, capsys):

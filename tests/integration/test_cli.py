@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import REQUIRED_KEYS
+from helpers import REQUIRED_KEYS
 
 from sumo_hov.cli import main
 
@@ -105,7 +105,7 @@ def test_reproduce_works_from_a_wheel_installed_outside_the_checkout(tmp_path):
     a folder outside the checkout: the shipped sweep files come from the package."""
     import venv
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     wheels = tmp_path / "wheels"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(root)],
                    check=True, capture_output=True)  # fmt: skip

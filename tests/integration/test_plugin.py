@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import corridor_net  # noqa: E402
 
 from sumo_hov.plugin import SiteError, SiteSpec, attach  # noqa: E402

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sumolib
-from conftest import REQUIRED_KEYS, SHORT, comparable
+from helpers import REQUIRED_KEYS, SHORT, comparable
 
 from sumo_hov.config import Scenario, load_scenario
 from sumo_hov.demand import MAIN_PREFIX, expected_flow, platoon_schedule, streams
@@ -183,7 +183,7 @@ def test_plain_sumo_inflow_is_within_two_percent_of_eq_19(tmp_path):
 def test_in_sumo_the_first_ramp_vehicle_reaches_x0_as_the_exact_approach_says(tmp_path, step):
     """SUMO's own positions of the first released vehicle: it crosses x = 0 at the time and
     speed of the exact solution of Eq. (12) with the lag, from its release (1e-3 s, 1e-3 m/s)."""
-    from test_merge import _approach_reference, crossing
+    from helpers import approach_reference, crossing
 
     from sumo_hov.controller import HovController
     from sumo_hov.sim import Session
@@ -191,7 +191,7 @@ def test_in_sumo_the_first_ramp_vehicle_reaches_x0_as_the_exact_approach_says(tm
 
     scenario = Scenario().with_values({"duration": 120.0, "step_length": step})
     spec, cfg = prepare(scenario, tmp_path)
-    t_ref, v_ref = _approach_reference(scenario.model, scenario.geometry.hold_x)
+    t_ref, v_ref = approach_reference(scenario.model, scenario.geometry.hold_x)
     with Session(["-c", str(cfg)]) as session:
         ctrl = HovController(session, [MergeSite.from_spec(spec)], scenario.model, step)
         logic, last = ctrl.sites[0], None

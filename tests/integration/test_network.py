@@ -9,7 +9,7 @@ import pytest
 from sumo_hov.config import Geometry
 from sumo_hov.network import AV_CLASS, NET_FILE, PLAIN_FILES, SHIPPED, NetworkSpec, build_network, regenerate
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _lanes(net: Path) -> dict[str, dict]:

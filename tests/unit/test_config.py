@@ -21,7 +21,7 @@ from sumo_hov.config import (
     to_toml,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_defaults_are_table_1_and_the_fig_3_setting():

@@ -1,0 +1,62 @@
+"""Shared helpers of the tests (tests/ is on the path: `from helpers import ...`)."""
+
+import math
+
+from sumo_hov.config import ModelParams
+from sumo_hov.merge import approach_demand, expected_entry_speed
+
+SHORT = 600.0  # [s] long enough for ~30 merges of the default scenario
+
+REQUIRED_KEYS = (
+    "t_ave_s", "a_tot", "d_tot", "merge_rate_per_s", "merges", "failed_merges", "collisions",
+    "mean_wait_s", "entry_speed_mps", "inflow_veh_per_s", "t_max_s", "seed", "params",
+)  # fmt: skip
+"""Keys every `sumo-hov run --json` result must have (the core issue's list)."""
+
+
+VARIANTS = """
+base = "default"
+seeds = 2
+base_seed = 3
+[set]
+duration = 40.0
+[grid]
+t_v = [0.0, 2.5]
+[variants]
+default = {}
+printed = { eq14_with_d = false }
+late_refill = { refill = "merged", "model.brake_factor" = 2.0 }
+"""
+"""A small sweep with three variants (tests of [variants])."""
+
+
+def comparable(result: dict) -> dict:
+    """A result without the keys that legitimately differ between identical runs."""
+    drop = {"wall_time_s", "cpu_time_s", "backend", "params"}
+    return {k: v for k, v in result.items() if k not in drop}
+
+
+def approach_reference(p: ModelParams, x_g: float) -> tuple[float, float]:
+    """Time and speed at x = 0 of Eq. (12) with the lag of Eq. (2) from rest at x_g, by an
+    independent integrator (scipy's DOP853 at tight tolerance, with an event at x = 0)."""
+    from scipy.integrate import solve_ivp
+
+    v_m0 = expected_entry_speed(x_g, p)
+
+    def rhs(_t, y):
+        return [y[1], y[2], (approach_demand(float(y[1]), v_m0, p) - y[2]) / p.tau]
+
+    def at_zero(_t, y):
+        return y[0]
+
+    at_zero.terminal = True
+    sol = solve_ivp(rhs, (0.0, 100.0), [x_g, 0.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-12,
+                    events=at_zero, max_step=0.01)  # fmt: skip
+    return float(sol.t_events[0][0]), float(sol.y_events[0][0][1])
+
+
+def crossing(t: float, x0: float, v0: float, v1: float, dt: float) -> tuple[float, float]:
+    """Time and speed at x = 0 within a ballistic step from (x0, v0) to speed v1 (x0 < 0)."""
+    acc = (v1 - v0) / dt
+    s = -x0 / v0 if acc == 0.0 else (-v0 + math.sqrt(v0 * v0 - 2.0 * acc * x0)) / acc
+    return t + s, v0 + acc * s
