@@ -21,9 +21,13 @@ import re
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
 from sumo_hov.config import Geometry
+
+if TYPE_CHECKING:
+    from sumo_hov.site import MergeSite
 
 AV_CLASS = "custom1"
 """SUMO vehicle class of the connected AVs (mainline and ramp)."""
@@ -197,3 +201,24 @@ SHIPPED: dict[str, Geometry] = {"default": Geometry()}
 def regenerate(folder: Path) -> list[Path]:
     """Rebuild every shipped network into ``folder/<name>/``; return the built nets."""
     return [build_network(NetworkSpec(geometry), Path(folder) / name) for name, geometry in SHIPPED.items()]
+
+
+def merge_site(spec: NetworkSpec, name: str = "ramp") -> MergeSite:
+    """The merge site of a network generated from ``spec`` (s = x there)."""
+    from sumo_hov.demand import RAMP_ROUTE, RAMP_TYPE
+    from sumo_hov.site import MergeSite
+
+    offsets = spec.edge_offsets()
+    accel = f"{MERGE}_{spec.accel_lane}"
+    return MergeSite(
+        name=name,
+        av_lanes={f"{e}_{spec.av_lane}": offsets[e] for e in (UP, MERGE, DOWN)},
+        s0=0.0,
+        ramp_lanes={f"{RAMP}_0": offsets[RAMP], accel: offsets[MERGE]},
+        accel_lanes={accel: spec.av_lane},
+        merge_length=spec.geometry.merge_length,
+        hold_x=spec.geometry.hold_x,
+        hold_lane=f"{RAMP}_0",
+        ramp_route=RAMP_ROUTE,
+        ramp_types=(RAMP_TYPE,),
+    )

@@ -57,7 +57,7 @@ def attach(
     """
     session = Session.attach(api, backend)
     resolved = resolve_sites(api, av_lanes, sites)
-    step_length = float(api.simulation.getDeltaT())
+    step_length = session.step_length()
     ramp_types = tuple(t for spec in sites for t in spec.ramp_types)
     return HovController(
         session,

@@ -32,9 +32,8 @@ from sumo_hov.demand import (
     write_routes,
 )
 from sumo_hov.metrics import count_collisions, mean_or_nan, normalised_rms, read_trips
-from sumo_hov.network import NET_FILE, NetworkSpec, build_network
+from sumo_hov.network import NET_FILE, NetworkSpec, build_network, merge_site
 from sumo_hov.sim import Session, SumoError, sumo_version
-from sumo_hov.site import MergeSite
 
 ROUTES = "hov.rou.xml"
 CONFIG = "hov.sumocfg"
@@ -203,7 +202,7 @@ def simulate(
         str(write_gui_settings(spec, cfg.parent)),
     ]
     args = ["-c", str(cfg)] + (gui_args if gui else []) + list(extra_args or [])
-    site = MergeSite.from_spec(spec)
+    site = merge_site(spec)
     with Session(args, backend=backend, gui=gui) as session:
         ctrl = HovController(
             session,

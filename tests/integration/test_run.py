@@ -186,14 +186,14 @@ def test_in_sumo_the_first_ramp_vehicle_reaches_x0_as_the_exact_approach_says(tm
     from helpers import approach_reference, crossing
 
     from sumo_hov.controller import HovController
+    from sumo_hov.network import merge_site
     from sumo_hov.sim import Session
-    from sumo_hov.site import MergeSite
 
     scenario = Scenario().with_values({"duration": 120.0, "step_length": step})
     spec, cfg = prepare(scenario, tmp_path)
     t_ref, v_ref = approach_reference(scenario.model, scenario.geometry.hold_x)
     with Session(["-c", str(cfg)]) as session:
-        ctrl = HovController(session, [MergeSite.from_spec(spec)], scenario.model, step)
+        ctrl = HovController(session, [merge_site(spec)], scenario.model, step)
         logic, last = ctrl.sites[0], None
         for _ in range(round(120.0 / step)):
             session.step()
@@ -219,14 +219,14 @@ def test_the_next_ramp_vehicle_stands_at_x_g_when_its_predecessor_merges(tmp_pat
     merge was ordered, i.e. at the step its predecessor is on the AV lane; with the old
     rule (placed once the merge is seen, at the next decision tick) one tick later."""
     from sumo_hov.controller import HovController
+    from sumo_hov.network import merge_site
     from sumo_hov.sim import Session
-    from sumo_hov.site import MergeSite
 
     scenario = Scenario().with_values({"duration": 200.0, "step_length": step})
     spec, cfg = prepare(scenario, tmp_path)
     head_at, on_lane = {}, {}
     with Session(["-c", str(cfg)]) as session:
-        ctrl = HovController(session, [MergeSite.from_spec(spec)], scenario.model, step, refill=refill)
+        ctrl = HovController(session, [merge_site(spec)], scenario.model, step, refill=refill)
         logic = ctrl.sites[0]
         for _ in range(round(200.0 / step)):
             session.step()
@@ -250,15 +250,15 @@ def test_mainline_positions_at_a_given_time_do_not_depend_on_the_step_length(tmp
     0.1 and 0.025 s steps, before any merge (a one-step insertion lag once shifted the whole
     stream by v_max x step)."""
     from sumo_hov.controller import HovController
+    from sumo_hov.network import merge_site
     from sumo_hov.sim import Session
-    from sumo_hov.site import MergeSite
 
     seen, t_end = {}, 20.0
     for step in (0.1, 0.025):
         s = Scenario().with_values({"duration": 30.0, "step_length": step})
         spec, cfg = prepare(s, tmp_path / f"s{step}")
         with Session(["-c", str(cfg)]) as session:
-            ctrl = HovController(session, [MergeSite.from_spec(spec)], s.model, step)
+            ctrl = HovController(session, [merge_site(spec)], s.model, step)
             for _ in range(round(t_end / step)):
                 session.step()
                 ctrl.step()
