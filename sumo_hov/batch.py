@@ -46,16 +46,13 @@ from typing import Any
 import numpy as np
 
 from sumo_hov.config import ConfigError, Scenario, load_scenario, resolve_key
+from sumo_hov.registry import keys
 
 ROWS = "rows"
 RESULTS = "results.parquet"
 SUMMARY = "summary.parquet"
 SWEEP_COPY = "sweep.toml"
-METRICS = (
-    "t_ave_s", "a_tot", "d_tot", "merge_rate_per_s", "merges", "failed_merges", "collisions", "mean_wait_s",
-    "mean_queue_time_s", "entry_speed_mps", "inflow_veh_per_s", "expected_inflow_veh_per_s", "completed_trips",
-    "min_gap_m", "max_decel_mps2", "speed_violations", "negative_gaps", "appendix_a_brakings", "t_max_s",
-)  # fmt: skip
+METRICS = keys("sweep")
 """Metrics kept as columns of the results table."""
 
 SWEEP_KEYS = {"figure", "base", "seeds", "base_seed", "set", "grid", "variants", "quick", "timeout_s"}

@@ -15,31 +15,15 @@ import time
 from pathlib import Path
 
 from sumo_hov.config import ConfigError, Scenario, key_docs, load_scenario, parse_assignment
+from sumo_hov.registry import METRICS
 
 EXIT_USAGE = 2
 EXIT_FAILURE = 1
 EXIT_INVARIANTS = 3
 """``run --strict``: the run finished but broke a safety invariant."""
 
-TABLE = (
-    ("t_ave_s", "t_ave, mean delay of mainline vehicles", "s", ".4f"),
-    ("a_tot", "a_tot (Eq. 6)", "m/s^2", ".4f"),
-    ("d_tot", "d_tot (Eq. 7)", "m/s^2", ".4f"),
-    ("t_max_s", "T_max", "s", ".0f"),
-    ("merges", "merges M", "", "d"),
-    ("merge_rate_per_s", "merge rate M / T_max", "1/s", ".4f"),
-    ("failed_merges", "failed merges", "", "d"),
-    ("mean_wait_s", "mean head-of-queue wait at x_g", "s", ".2f"),
-    ("entry_speed_mps", "mean entry speed v_m at x = 0", "m/s", ".2f"),
-    ("inflow_veh_per_s", "measured mainline inflow", "veh/s", ".4f"),
-    ("expected_inflow_veh_per_s", "Eq. (19) inflow", "veh/s", ".4f"),
-    ("collisions", "collisions (SUMO)", "", "d"),
-    ("min_gap_m", "smallest AV-lane gap", "m", ".2f"),
-    ("max_decel_mps2", "largest AV-lane deceleration", "m/s^2", ".2f"),
-    ("appendix_a_brakings", "Appendix A brakings", "", "d"),
-    ("invariant_violations", "safety invariant violations", "", "d"),
-    ("wall_time_s", "wall time", "s", ".1f"),
-)
+TABLE = tuple((m.key, m.label, m.unit, m.fmt) for m in METRICS if m.cli)
+"""The rows of the CLI table (sumo_hov.registry)."""
 
 
 def format_table(result: dict) -> str:

@@ -205,7 +205,9 @@ class Scenario:
     def __post_init__(self) -> None:
         m, g = self.model, self.geometry
         # the release rule (Eqs. 8-11) must see b where T_b exceeds T_m + D/v + h + T_v
-        t_m = math.sqrt(-2.0 * g.hold_x / m.a_max)
+        from sumo_hov.merge import hold_time  # Eq. (10c); merge imports this module
+
+        t_m = hold_time(g.hold_x, m)
         needed = m.v_max * (t_m + m.h + m.t_v) + m.D
         if g.upstream_length < needed:
             raise ConfigError(

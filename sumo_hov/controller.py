@@ -27,6 +27,7 @@ from sumo_hov.control.commands import apply
 from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.records import Phase, StepTiming, VehicleState
 from sumo_hov.control.site import SiteLogic
+from sumo_hov.metrics import mean_or_nan, normalised_rms
 from sumo_hov.sim import LaneView, Session
 from sumo_hov.site import MergeSite
 
@@ -230,14 +231,11 @@ class HovController:
 
     def lane_metrics(self, t_max: float | None = None) -> dict[str, float]:
         """a_tot and d_tot (Eqs. 6-7, normalised by M T_max) and the AV-lane safety figures."""
-        import math
-
         t_max = t_max if t_max is not None else self.session.time()
         s, m = self.stats, self.merges
-        norm = m * t_max
         return {
-            "a_tot": math.sqrt(s.acc_sq / norm) if norm > 0 else math.nan,
-            "d_tot": math.sqrt(s.dec_sq / norm) if norm > 0 else math.nan,
+            "a_tot": normalised_rms(s.acc_sq, m, t_max),
+            "d_tot": normalised_rms(s.dec_sq, m, t_max),
             "t_max_s": t_max,
             "merges": m,
             "min_gap_m": s.min_gap,
@@ -256,7 +254,7 @@ class HovController:
                 "merges": st.merges,
                 "merge_rate_per_s": st.merges / t_max if t_max > 0 else float("nan"),
                 "failed_merges": st.failed_merges,
-                "mean_wait_s": float(np.mean(st.waits)) if st.waits else float("nan"),
-                "entry_speed_mps": float(np.mean(st.entry_speeds)) if st.entry_speeds else float("nan"),
+                "mean_wait_s": mean_or_nan(st.waits),
+                "entry_speed_mps": mean_or_nan(st.entry_speeds),
             }
         return out

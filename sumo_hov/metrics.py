@@ -53,7 +53,7 @@ def count_collisions(path: Path) -> int:
 
 def normalised_rms(integral: float, merges: int, t_max: float) -> float:
     """Eqs. (6)-(7): sqrt(integral / (M T_max)); NaN when no merge happened."""
-    if merges <= 0:
+    if merges <= 0 or t_max <= 0:
         return math.nan
     return math.sqrt(integral / (merges * t_max))
 

@@ -17,14 +17,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-LABELS = {
-    "t_v": "$T_v$ [s]",
-    "v_max": "$v_{max}$ [m/s]",
-    "t_ave_s": "$t_{ave}$ [s]",
-    "a_tot": "$a_{tot}$, $d_{tot}$ [m/s$^2$]",
-    "merge_rate_per_s": "merge rate [1/s]",
-    "mean_wait_s": "head-of-queue wait [s]",
-}
+from sumo_hov.registry import METRICS, plot_label  # noqa: E402
+
 SERIES_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown")
 
 
@@ -62,8 +56,8 @@ def plot_summary(
                     label = f"{label}, {series} = {value:g}"
                 linestyle = "--" if metric == "d_tot" and series is not None else "-"
                 _errorbar(ax, group, x, metric, color=colour, linestyle=linestyle, label=label)
-        ax.set_xlabel(LABELS.get(x, x))
-        ax.set_ylabel(LABELS.get(metrics[0], metrics[0]))
+        ax.set_xlabel(plot_label(x))
+        ax.set_ylabel(plot_label(metrics[0]))
         ax.set_title(f"({letter})")
         ax.grid(alpha=0.3)
         if len(metrics) > 1 or series is not None:
@@ -98,17 +92,8 @@ def plot_sweep_folder(folder: Path) -> list[Path]:
     return plot_summary(summary, grid_keys, folder / "figures", sweep.get("figure", ""), note)
 
 
-REPORT_METRICS = (
-    ("t_ave_s", "t_ave [s]", ".4f"),
-    ("a_tot", "a_tot [m/s²]", ".4f"),
-    ("d_tot", "d_tot [m/s²]", ".4f"),
-    ("merge_rate_per_s", "merge rate [1/s]", ".4f"),
-    ("mean_wait_s", "wait [s]", ".1f"),
-    ("entry_speed_mps", "v_m [m/s]", ".2f"),
-    ("inflow_veh_per_s", "inflow [veh/s]", ".4f"),
-    ("collisions", "collisions", ".0f"),
-    ("failed_merges", "failed", ".1f"),
-)
+REPORT_METRICS = tuple((m.key, m.short, ".1f" if m.fmt == "d" else m.fmt) for m in METRICS if m.report)
+"""The report's columns (sumo_hov.registry); counts are means over seeds."""
 
 
 def summary_markdown(folder: Path) -> str:

@@ -31,6 +31,7 @@ from sumo_hov.demand import (
     sumo_seed,
     write_routes,
 )
+from sumo_hov.merge import min_merge_spacing
 from sumo_hov.metrics import count_collisions, mean_or_nan, normalised_rms, read_trips
 from sumo_hov.network import NET_FILE, NetworkSpec, build_network, merge_site
 from sumo_hov.sim import Session, SumoError, sumo_version
@@ -272,7 +273,7 @@ def invariants(scenario: Scenario, ctrl: HovController, collisions: int) -> dict
     s, p, length = ctrl.stats, scenario.model, scenario.geometry.merge_length
     merges = [e for e in ctrl.events if e["event"] == "merge"]
     outside = sum(not (0.0 < e["x"] < length) for e in merges)
-    min_spacing = 2.0 * (p.h * p.v_max + p.D)
+    min_spacing = min_merge_spacing(p)
     in_platoon = sum(e["spacing"] < min_spacing for e in merges)
     counts = {
         "collisions": collisions,

@@ -4,13 +4,11 @@ import math
 
 from sumo_hov.config import ModelParams
 from sumo_hov.merge import approach_demand, expected_entry_speed
+from sumo_hov.registry import keys
 
 SHORT = 600.0  # [s] long enough for ~30 merges of the default scenario
 
-REQUIRED_KEYS = (
-    "t_ave_s", "a_tot", "d_tot", "merge_rate_per_s", "merges", "failed_merges", "collisions",
-    "mean_wait_s", "entry_speed_mps", "inflow_veh_per_s", "t_max_s", "seed", "params",
-)  # fmt: skip
+REQUIRED_KEYS = (*keys("required"), "seed", "params")
 """Keys every `sumo-hov run --json` result must have (the core issue's list)."""
 
 

@@ -10,6 +10,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import corridor_net  # noqa: E402
 
+from sumo_hov.config import ModelParams  # noqa: E402
+from sumo_hov.merge import min_merge_spacing  # noqa: E402
 from sumo_hov.plugin import SiteError, SiteSpec, attach  # noqa: E402
 
 pytestmark = pytest.mark.sumo
@@ -63,7 +65,7 @@ def test_two_ramps_merge_without_collisions_and_general_traffic_stays_off_the_av
     assert set(events["site"]) == {"west", "east"}
     merges = events[events["event"] == "merge"]
     assert ((merges["x"] > 0) & (merges["x"] < 450.0)).all()
-    assert (merges["spacing"] >= 2 * (38.0 + 7.5)).all()
+    assert (merges["spacing"] >= min_merge_spacing(ModelParams())).all()
 
 
 def test_the_hold_point_is_measured_along_the_curved_ramp_and_its_junction(libsumo_corridor):

@@ -175,3 +175,18 @@ def test_key_documentation_is_complete_and_current():
         for f in dataclasses.fields(cls):
             assert f"`{section}.{f.name}`" in docs
     assert docs in (ROOT / "docs" / "SCENARIOS.md").read_text(), "regenerate with: sumo-hov keys"
+
+
+def test_the_readme_metrics_table_is_the_registrys():
+    from sumo_hov.registry import markdown_table
+
+    assert markdown_table() in (ROOT / "README.md").read_text(), "copy sumo_hov.registry.markdown_table() into README"
+
+
+def test_the_cli_table_the_sweep_columns_and_the_report_come_from_the_registry():
+    from sumo_hov import batch, cli, plots
+    from sumo_hov.registry import METRICS, keys
+
+    assert [row[0] for row in cli.TABLE] == [m.key for m in METRICS if m.cli]
+    assert keys("sweep") == batch.METRICS and "t_ave_s" in batch.METRICS and "wall_time_s" not in batch.METRICS
+    assert [key for key, _, _ in plots.REPORT_METRICS] == list(keys("report"))

@@ -1,0 +1,101 @@
+"""Every metric of a run, once: key, labels, unit, format, meaning, and where it appears.
+
+The CLI table (``sumo-hov run``), the sweep columns (``results.parquet``), the report
+(``sumo-hov report``), the plots' axis labels, the README's metrics table and the tests'
+list of required keys are all drawn from :data:`METRICS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Metric:
+    key: str
+    label: str
+    """Long label (the CLI table)."""
+    unit: str
+    fmt: str
+    """Format of a value in the CLI table and the report."""
+    description: str
+    """What it is and how it is computed (the README table)."""
+    short: str = ""
+    """Column label of the report (default: the key)."""
+    plot: str = ""
+    """Axis label of the plots (default: the short label)."""
+    cli: bool = True
+    """Shown in the CLI table."""
+    sweep: bool = True
+    """A column of the sweep results table."""
+    report: bool = False
+    """A column of ``sumo-hov report``."""
+    required: bool = False
+    """Every run's result must have it (the core list)."""
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric("t_ave_s", "t_ave, mean delay of mainline vehicles", "s", ".4f",
+           "mean delay of the mainline vehicles over completed trips (SUMO `timeLoss`)",
+           short="t_ave [s]", plot="$t_{ave}$ [s]", report=True, required=True),
+    Metric("a_tot", "a_tot (Eq. 6)", "m/s^2", ".4f",
+           "Eq. (6), normalised by M·T_max as in the paper: scales with 1/√T_max, so always quote `t_max_s`",
+           short="a_tot [m/s²]", plot="$a_{tot}$, $d_{tot}$ [m/s$^2$]", report=True, required=True),
+    Metric("d_tot", "d_tot (Eq. 7)", "m/s^2", ".4f", "Eq. (7), normalised as a_tot",
+           short="d_tot [m/s²]", report=True, required=True),
+    Metric("t_max_s", "T_max", "s", ".0f", "simulated time T_max", required=True),
+    Metric("merges", "merges M", "", "d", "merges M", required=True),
+    Metric("merge_rate_per_s", "merge rate M / T_max", "1/s", ".4f", "merge rate M/T_max",
+           short="merge rate [1/s]", plot="merge rate [1/s]", report=True, required=True),
+    Metric("failed_merges", "failed merges", "", "d", "ramp vehicles that reached x = L unmerged (removed)",
+           short="failed", report=True, required=True),
+    Metric("mean_wait_s", "mean head-of-queue wait at x_g", "s", ".2f",
+           "mean head-of-queue wait at x_g (release time minus the time m stood there)",
+           short="wait [s]", plot="head-of-queue wait [s]", report=True, required=True),
+    Metric("mean_queue_time_s", "mean time in the ramp queue", "s", ".2f",
+           "mean release time minus the time the vehicle joined the queue (finite ramp demand)", cli=False),
+    Metric("entry_speed_mps", "mean entry speed v_m at x = 0", "m/s", ".2f",
+           "mean speed v_m of the ramp vehicles at the first decision with x ≥ 0",
+           short="v_m [m/s]", report=True, required=True),
+    Metric("inflow_veh_per_s", "measured mainline inflow", "veh/s", ".4f",
+           "mainline AVs inserted per second of T_max", short="inflow [veh/s]", report=True, required=True),
+    Metric("expected_inflow_veh_per_s", "Eq. (19) inflow", "veh/s", ".4f", "the inflow of Eq. (19)"),
+    Metric("completed_trips", "completed mainline trips", "", "d", "mainline trips t_ave averages over", cli=False),
+    Metric("collisions", "collisions (SUMO)", "", "d", "collisions in SUMO's collision output (physical overlaps)",
+           short="collisions", report=True, required=True),
+    Metric("min_gap_m", "smallest AV-lane gap", "m", ".2f", "smallest bumper-to-bumper gap on the AV lane"),
+    Metric("max_decel_mps2", "largest AV-lane deceleration", "m/s^2", ".2f",
+           "largest deceleration of an AV-lane vehicle between two steps"),
+    Metric("speed_violations", "speeds outside [0, v_max]", "", "d", "AV-lane samples with a speed outside [0, v_max]",
+           cli=False),
+    Metric("negative_gaps", "negative gaps", "", "d", "AV-lane samples with a negative gap", cli=False),
+    Metric("appendix_a_brakings", "Appendix A brakings", "", "d", "episodes of Appendix A braking of b at d'_max"),
+    Metric("invariant_violations", "safety invariant violations", "", "d",
+           "collisions, negative gaps, speeds outside [0, v_max], merges outside 0 < x < L or inside a platoon",
+           sweep=False),
+    Metric("wall_time_s", "wall time", "s", ".1f", "wall time of the run", sweep=False),
+)  # fmt: skip
+
+BY_KEY = {m.key: m for m in METRICS}
+PARAM_LABELS = {"t_v": "$T_v$ [s]", "v_max": "$v_{max}$ [m/s]"}
+"""Axis labels of the swept parameters."""
+
+
+def keys(where: str) -> tuple[str, ...]:
+    """Keys of the metrics shown ``where``: "cli", "sweep", "report" or "required"."""
+    return tuple(m.key for m in METRICS if getattr(m, where))
+
+
+def plot_label(key: str) -> str:
+    """Axis label of a metric or swept parameter."""
+    if key in PARAM_LABELS:
+        return PARAM_LABELS[key]
+    m = BY_KEY.get(key)
+    return (m.plot or m.short or m.key) if m else key
+
+
+def markdown_table() -> str:
+    """The README's metrics table."""
+    rows = ["| key | unit | meaning |", "|---|---|---|"]
+    rows += [f"| `{m.key}` | {m.unit} | {m.description} |" for m in METRICS]
+    return "\n".join(rows) + "\n"
