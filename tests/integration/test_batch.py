@@ -179,16 +179,16 @@ def test_a_killed_sweep_resumes_with_exactly_the_missing_runs(tmp_path):
 def test_a_failing_run_is_recorded_and_the_rest_complete(tmp_path, monkeypatch):
     # corrupt one run's spec so that its worker raises
     sweep = load_sweep(_write(tmp_path, SMALL))
-    import sumo_hov.batch as batch
+    import sumo_hov.executors as executors
 
-    real = batch.run_in_subprocess
+    real = executors.run_in_subprocess
 
     def flaky(spec, timeout_s):
         if spec["row"]["t_v"] == 2.5 and spec["row"]["seed_index"] == 0:
             spec = {**spec, "scenario": {**spec["scenario"], "run": {**spec["scenario"]["run"], "step_length": "x"}}}
         return real(spec, timeout_s)
 
-    monkeypatch.setattr(batch, "run_in_subprocess", flaky)
+    monkeypatch.setattr(executors, "run_in_subprocess", flaky)
     counts = run_sweep(sweep, tmp_path / "out", jobs=2, progress=False)
     assert counts["failed"] == 1 and counts["runs"] == 4
     results = pd.read_parquet(tmp_path / "out" / RESULTS)

@@ -1,0 +1,85 @@
+"""Executors of a sweep: each run in a fresh Python process (libsumo holds one simulation
+per process), on a local pool of child processes or as Dask tasks that start the same child."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from sumo_hov.config import ConfigError
+
+
+def run_in_subprocess(spec: dict[str, Any], timeout_s: float) -> dict[str, Any]:
+    """Run one sweep run in a fresh Python process; return its row (failed rows included)."""
+    started = time.perf_counter()
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as fh:
+        json.dump(spec, fh)
+        spec_path = fh.name
+    row_path = spec_path + ".row"
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "sumo_hov.worker", spec_path, row_path],
+            capture_output=True, text=True, timeout=timeout_s,
+        )  # fmt: skip
+        if os.path.exists(row_path):
+            with open(row_path, encoding="utf-8") as fh:
+                return json.load(fh)
+        error = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [f"exit code {proc.returncode}"]
+        return failed_row(spec, f"worker died: {error[0]}", time.perf_counter() - started)
+    except subprocess.TimeoutExpired:
+        return failed_row(spec, f"time limit of {timeout_s:.0f} s exceeded", time.perf_counter() - started)
+    finally:
+        for p in (spec_path, row_path):
+            if os.path.exists(p):
+                os.unlink(p)
+
+
+def failed_row(spec: dict[str, Any], error: str, wall: float) -> dict[str, Any]:
+    return {**spec["row"], "status": "failed", "error": error, "wall_time_s": wall}
+
+
+def local_executor(jobs: int) -> Callable[[list[dict], float], Iterable[dict]]:
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    def execute(specs: list[dict], timeout_s: float) -> Iterable[dict]:
+        # threads only wait for the child processes, one per run
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(run_in_subprocess, spec, timeout_s) for spec in specs]
+            try:
+                for fut in as_completed(futures):
+                    yield fut.result()
+            finally:
+                for fut in futures:
+                    fut.cancel()
+
+    return execute
+
+
+def dask_executor(address: str | None) -> Callable[[list[dict], float], Iterable[dict]]:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ConfigError('--dask needs Dask: pip install "sumo-hov[dask]"') from None
+
+    def execute(specs: list[dict], timeout_s: float) -> Iterable[dict]:
+        cluster = None
+        if address is None:
+            cluster = LocalCluster(n_workers=max(2, min(os.cpu_count() or 2, len(specs))), threads_per_worker=1,
+                                   processes=True, dashboard_address=None)  # fmt: skip
+        client = Client(cluster if cluster is not None else address)
+        try:
+            futures = [client.submit(run_in_subprocess, spec, timeout_s, pure=False) for spec in specs]
+            for fut in as_completed(futures):
+                yield fut.result()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+    return execute

@@ -1,0 +1,79 @@
+"""A sweep's tables: one row file per run, results (one row per run) and summary (mean, sd and
+95% confidence half-width per point), written atomically."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from sumo_hov.registry import keys
+
+if TYPE_CHECKING:
+    from sumo_hov.sweep import Sweep
+
+ROWS = "rows"
+RESULTS = "results.parquet"
+SUMMARY = "summary.parquet"
+METRICS = keys("sweep")
+"""Metrics kept as columns of the results table."""
+
+
+def write_row(out: Path, row: dict[str, Any]) -> None:
+    folder = out / ROWS
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = folder / f".{row['run_id']}.json.tmp"
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+    tmp.write_text(json.dumps(clean, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, folder / f"{row['run_id']}.json")
+
+
+def load_rows(out: Path):
+    import pandas as pd
+
+    rows = [json.loads(p.read_text(encoding="utf-8")) for p in sorted((Path(out) / ROWS).glob("*.json"))]
+    return pd.DataFrame(rows)
+
+
+def write_tables(sweep: Sweep, out: Path, csv: bool = False):
+    """Write results (one row per run) and summary (mean, 95% CI per point) atomically."""
+    results = load_rows(out)
+    ids = {run.run_id for run in sweep.runs()}
+    results = results[results["run_id"].isin(ids)].sort_values(["point", "seed_index"]).reset_index(drop=True)
+    summary = summarise(results, sweep.table_keys())
+    for frame, name in ((results, RESULTS), (summary, SUMMARY)):
+        _atomic(frame.to_parquet, out / name)
+        if csv:
+            _atomic(lambda p, f=frame: f.to_csv(p, index=False), out / name.replace(".parquet", ".csv"))
+    return results
+
+
+def _atomic(write: Callable[[Path], Any], path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def summarise(results, keys: list[str]):
+    """Mean, standard deviation, count and 95% confidence half-width per grid point."""
+    import pandas as pd
+    from scipy import stats
+
+    done = results[results["status"] == "done"]
+    rows = []
+    for values, group in done.groupby(keys, sort=True) if len(done) else ():
+        values = values if isinstance(values, tuple) else (values,)
+        row = dict(zip(keys, values, strict=True))
+        row["n"] = len(group)
+        for metric in (m for m in METRICS if m in group):
+            col = pd.to_numeric(group[metric], errors="coerce").dropna()
+            n = len(col)
+            mean = float(col.mean()) if n else math.nan
+            sd = float(col.std(ddof=1)) if n > 1 else math.nan
+            half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)) if n > 1 else math.nan
+            row.update({f"{metric}": mean, f"{metric}_sd": sd, f"{metric}_ci95": half})
+        rows.append(row)
+    return pd.DataFrame(rows)
