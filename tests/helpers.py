@@ -1,6 +1,11 @@
 """Shared helpers of the tests (tests/ is on the path: `from helpers import ...`)."""
 
+import json
 import math
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
 
 from sumo_hov.config import ModelParams
 from sumo_hov.merge import approach_demand, expected_entry_speed
@@ -58,3 +63,19 @@ def crossing(t: float, x0: float, v0: float, v1: float, dt: float) -> tuple[floa
     acc = (v1 - v0) / dt
     s = -x0 / v0 if acc == 0.0 else (-v0 + math.sqrt(v0 * v0 - 2.0 * acc * x0)) / acc
     return t + s, v0 + acc * s
+
+
+def golden(path: Path, make: Callable[[Path], dict], tmp: Path) -> None:
+    """Assert that ``make(tmp)`` equals the golden JSON at ``path``; run as a script
+    (``PYTHONPATH=tests python tests/integration/<test>.py``) to regenerate it after a deliberate model change."""
+    expected = json.loads(path.read_text())
+    got = make(tmp)
+    assert got["sumo_version"] == expected["sumo_version"], "the golden was made with another SUMO: regenerate it"
+    assert got == expected
+
+
+def regenerate(path: Path, make: Callable[[Path], dict]) -> None:
+    """Write the golden JSON at ``path`` anew (only for a deliberate model change; say why)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path.write_text(json.dumps(make(Path(tmp)), indent=2) + "\n")
+    print(f"wrote {path}", file=sys.stderr)

@@ -1,18 +1,19 @@
 """Bit identity across refactors: the rows of a small Fig. 3 sweep and the plugin corridor's
-events must stay exactly what tests/golden_identity.json records (made before the change).
+events must stay exactly what golden_identity.json records (made before the change).
 
-A deliberate model change regenerates it with ``python tests/test_identity.py`` (say why in
-the commit); a refactor or a speed-up must not.
+A deliberate model change regenerates it with
+``PYTHONPATH=tests python tests/integration/test_identity.py`` (say why in the commit); a
+refactor or a speed-up must not.
 """
 
 import contextlib
 import hashlib
 import json
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
+from helpers import golden, regenerate
 
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = Path(__file__).with_name("golden_identity.json")
@@ -70,12 +71,8 @@ def fingerprint(tmp: Path) -> dict:
 
 
 def test_sweep_rows_and_corridor_events_are_bit_identical_to_the_golden(tmp_path):
-    golden = json.loads(GOLDEN.read_text())
-    got = fingerprint(tmp_path)
-    assert got["sumo_version"] == golden["sumo_version"], "the golden was made with another SUMO: regenerate it"
-    assert got == golden
+    golden(GOLDEN, fingerprint, tmp_path)
 
 
 if __name__ == "__main__":
-    with tempfile.TemporaryDirectory() as tmp:
-        GOLDEN.write_text(json.dumps(fingerprint(Path(tmp)), indent=2) + "\n")
+    regenerate(GOLDEN, fingerprint)

@@ -1,10 +1,10 @@
 """Optimisations must not change results: settled vehicles, and a golden regression."""
 
 import hashlib
-import json
 from pathlib import Path
 
 import pytest
+from helpers import golden, regenerate
 
 from sumo_hov.config import Scenario
 from sumo_hov.runner import EVENTS, collect_metrics, prepare, run_scenario, simulate
@@ -50,19 +50,14 @@ def golden_metrics(out: Path) -> dict:
 
 def test_default_scenario_matches_the_golden_regression(tmp_path):
     """Bit-identical metrics and events for a fixed seed. After a deliberate model change
-    (never for a speed-up), regenerate with ``python tests/test_performance_invariants.py``
+    (never for a speed-up), regenerate with
+    ``PYTHONPATH=tests python tests/integration/test_performance_invariants.py``
     and say why in the commit. Bit identity holds for one SUMO version: the golden names it."""
-    golden = json.loads(GOLDEN.read_text())
-    got = golden_metrics(tmp_path)
-    assert got["sumo_version"] == golden["sumo_version"], "the golden was made with another SUMO: regenerate it"
-    assert got == golden
+    golden(GOLDEN, golden_metrics, tmp_path)
 
 
 if __name__ == "__main__":
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as tmp:
-        GOLDEN.write_text(json.dumps(golden_metrics(Path(tmp)), indent=2) + "\n")
+    regenerate(GOLDEN, golden_metrics)
 
 
 def test_sumo_drives_exactly_the_commanded_speed_under_speed_mode_0(tmp_path):
