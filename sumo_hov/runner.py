@@ -10,9 +10,7 @@ atomically, so a folder without it is an incomplete run.
 from __future__ import annotations
 
 import csv
-import json
 import math
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -31,34 +29,23 @@ from sumo_hov.demand import (
     sumo_seed,
     write_routes,
 )
+from sumo_hov.files import IncompleteRunError, RunFolder, atomic_write
 from sumo_hov.merge import min_merge_spacing
 from sumo_hov.metrics import count_collisions, mean_or_nan, normalised_rms, read_trips
 from sumo_hov.network import NET_FILE, NetworkSpec, build_network, merge_site
 from sumo_hov.sim import Session, SumoError, sumo_version
 
-ROUTES = "hov.rou.xml"
-CONFIG = "hov.sumocfg"
-TRIPINFO = "tripinfo.xml"
-COLLISIONS = "collisions.xml"
-RESULT = "result.json"
-EVENTS = "events.csv"
-INCOMPLETE = "INCOMPLETE"
-"""Marker file present in a run folder from the start of a run until result.json is written."""
+ROUTES, CONFIG, TRIPINFO, COLLISIONS = RunFolder.ROUTES, RunFolder.CONFIG, RunFolder.TRIPINFO, RunFolder.COLLISIONS
+RESULT, EVENTS, INCOMPLETE = RunFolder.RESULT, RunFolder.EVENTS, RunFolder.INCOMPLETE
+"""The run folder's file names (:class:`sumo_hov.files.RunFolder` owns the layout)."""
 
-
-class IncompleteRunError(RuntimeError):
-    """A run folder was asked for its result but holds no complete run."""
+__all__ = ["IncompleteRunError", "load_result", "run_scenario", "prepare", "simulate", "collect_metrics", "RESULT", "EVENTS", "INCOMPLETE",
+           "ROUTES", "CONFIG", "TRIPINFO", "COLLISIONS"]  # fmt: skip
 
 
 def load_result(folder: Path) -> dict[str, Any]:
     """The result of a finished run folder; refuses folders of failed or unfinished runs."""
-    folder = Path(folder)
-    marker = folder / INCOMPLETE
-    if marker.exists():
-        raise IncompleteRunError(f"{folder}: incomplete run ({marker.read_text(encoding='utf-8').strip()})")
-    if not (folder / RESULT).exists():
-        raise IncompleteRunError(f"{folder}: no {RESULT}: not a finished run")
-    return json.loads((folder / RESULT).read_text(encoding="utf-8"))
+    return RunFolder(Path(folder)).result()
 
 
 def sumo_options(scenario: Scenario) -> dict[str, str]:
@@ -110,12 +97,6 @@ def write_gui_settings(spec: NetworkSpec, folder: Path) -> Path:
     return path
 
 
-def write_json_atomic(path: Path, data: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def _clean(value: Any) -> Any:
     """NaN and inf become None, so results are valid JSON."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -125,9 +106,7 @@ def _clean(value: Any) -> Any:
 
 def prepare(scenario: Scenario, out: Path) -> tuple[NetworkSpec, Path]:
     """Write network, routes and .sumocfg of a scenario into ``out`` (marked incomplete)."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / INCOMPLETE).write_text("started\n", encoding="utf-8")
-    (out / RESULT).unlink(missing_ok=True)
+    RunFolder(out).start()
     spec = NetworkSpec(scenario.geometry)
     build_network(spec, out)
     rng = streams(scenario.run.seed)["mainline"]
@@ -158,8 +137,7 @@ def run_scenario(
         ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args)
         result = collect_metrics(scenario, out, ctrl)
     except BaseException as err:
-        if out.is_dir():
-            (out / INCOMPLETE).write_text(f"failed: {type(err).__name__}: {err}\n", encoding="utf-8")
+        RunFolder(out).fail(err)
         raise
     result.update(
         wall_time_s=time.perf_counter() - started[0],
@@ -170,8 +148,7 @@ def run_scenario(
     )
     write_events(out / EVENTS, ctrl.events)
     result = {k: _clean(v) for k, v in result.items()}
-    write_json_atomic(out / RESULT, result)
-    (out / INCOMPLETE).unlink()
+    RunFolder(out).finish(result)
     return result
 
 
@@ -306,9 +283,11 @@ EVENT_FIELDS = (
 
 def write_events(path: Path, events: list[dict]) -> None:
     """The controller's events as a tidy CSV table, one row per event."""
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.DictWriter(fh, fieldnames=EVENT_FIELDS)
-        writer.writeheader()
-        writer.writerows(events)
-    os.replace(tmp, path)
+
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=EVENT_FIELDS)
+            writer.writeheader()
+            writer.writerows(events)
+
+    atomic_write(path, write)

@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from sumo_hov.files import atomic_write, write_text_atomic
 from sumo_hov.registry import keys
 
 if TYPE_CHECKING:
@@ -23,12 +22,11 @@ METRICS = keys("sweep")
 
 
 def write_row(out: Path, row: dict[str, Any]) -> None:
+    """One run's row file ``rows/<run_id>.json`` (NaN and inf as null), atomically."""
     folder = out / ROWS
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / f".{row['run_id']}.json.tmp"
     clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
-    tmp.write_text(json.dumps(clean, allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(tmp, folder / f"{row['run_id']}.json")
+    write_text_atomic(folder / f"{row['run_id']}.json", json.dumps(clean, allow_nan=False) + "\n")
 
 
 def load_rows(out: Path):
@@ -45,16 +43,10 @@ def write_tables(sweep: Sweep, out: Path, csv: bool = False):
     results = results[results["run_id"].isin(ids)].sort_values(["point", "seed_index"]).reset_index(drop=True)
     summary = summarise(results, sweep.table_keys())
     for frame, name in ((results, RESULTS), (summary, SUMMARY)):
-        _atomic(frame.to_parquet, out / name)
+        atomic_write(out / name, frame.to_parquet)
         if csv:
-            _atomic(lambda p, f=frame: f.to_csv(p, index=False), out / name.replace(".parquet", ".csv"))
+            atomic_write(out / name.replace(".parquet", ".csv"), lambda p, f=frame: f.to_csv(p, index=False))
     return results
-
-
-def _atomic(write: Callable[[Path], Any], path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
 
 
 def summarise(results, keys: list[str]):

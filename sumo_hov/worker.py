@@ -8,13 +8,13 @@ row (metrics, or the error of a failed run) atomically to ROW.json. An interrupt
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
 from sumo_hov.batch import BULKY, failed_row, make_row
 from sumo_hov.config import scenario_from_mapping
+from sumo_hov.files import write_text_atomic
 from sumo_hov.runner import run_scenario
 
 
@@ -30,9 +30,7 @@ def main(spec_path: str, row_path: str) -> None:
                 (out / name).unlink(missing_ok=True)
     except Exception as err:  # noqa: BLE001 - any failure of a run is recorded, the sweep goes on
         row = failed_row(spec, f"{type(err).__name__}: {err}", time.perf_counter() - started)
-    tmp = row_path + ".tmp"
-    Path(tmp).write_text(json.dumps(row), encoding="utf-8")
-    os.replace(tmp, row_path)
+    write_text_atomic(Path(row_path), json.dumps(row))
 
 
 if __name__ == "__main__":
