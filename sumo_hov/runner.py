@@ -39,8 +39,10 @@ ROUTES, CONFIG, TRIPINFO, COLLISIONS = RunFolder.ROUTES, RunFolder.CONFIG, RunFo
 RESULT, EVENTS, INCOMPLETE = RunFolder.RESULT, RunFolder.EVENTS, RunFolder.INCOMPLETE
 """The run folder's file names (:class:`sumo_hov.files.RunFolder` owns the layout)."""
 
-__all__ = ["IncompleteRunError", "load_result", "run_scenario", "prepare", "simulate", "collect_metrics", "RESULT", "EVENTS", "INCOMPLETE",
-           "ROUTES", "CONFIG", "TRIPINFO", "COLLISIONS"]  # fmt: skip
+__all__ = [
+    "COLLISIONS", "CONFIG", "EVENTS", "INCOMPLETE", "RESULT", "ROUTES", "TRIPINFO", "IncompleteRunError",
+    "collect_metrics", "load_result", "prepare", "run_scenario", "simulate",
+]  # fmt: skip
 
 
 def load_result(folder: Path) -> dict[str, Any]:
