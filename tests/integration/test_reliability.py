@@ -154,7 +154,9 @@ def test_a_finished_run_is_complete_and_strict_passes(quiet_dir, capsys):
 
 
 @pytest.mark.sumo
-def test_strict_exits_non_zero_when_an_invariant_is_violated(quiet_dir, capsys, monkeypatch):
+def test_strict_turns_a_counted_invariant_violation_into_exit_code_3(quiet_dir, capsys, monkeypatch):
+    """The plumbing from the count to the exit code; the counting itself is
+    tests/unit/test_invariants.py."""
     from sumo_hov import runner
 
     real = runner.invariants

@@ -12,6 +12,7 @@ from helpers import REQUIRED_KEYS, SHORT, comparable
 
 from sumo_hov.config import Scenario, load_scenario
 from sumo_hov.demand import MAIN_PREFIX, expected_flow, platoon_schedule, streams
+from sumo_hov.merge import min_merge_spacing
 from sumo_hov.metrics import read_trips
 from sumo_hov.runner import CONFIG, EVENTS, RESULT, TRIPINFO, prepare, run_scenario
 
@@ -62,9 +63,12 @@ def test_merges_happen_inside_the_region_into_verified_gaps_with_the_gate_open(d
     result, out = default_run
     merges = [e for e in _events(out) if e["event"] == "merge"]
     assert len(merges) == result["merges"] or len(merges) == result["merges"] + 1
+    p, length = Scenario().model, Scenario().geometry.merge_length
     for e in merges:
-        assert 0 < float(e["x"]) < 500.0
+        assert 0 < float(e["x"]) < length
         assert float(e["s_a"]) >= 0 and float(e["s_b"]) >= 0
+        assert float(e["spacing"]) >= min_merge_spacing(p)  # a gap between platoons, verified
+        assert e["rule"] == "merge"
 
 
 def test_each_ramp_vehicle_is_released_before_it_merges(default_run):
