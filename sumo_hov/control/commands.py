@@ -7,23 +7,32 @@ from dataclasses import dataclass
 
 
 @dataclass(frozen=True, slots=True)
+class VehicleCommand:
+    """A command about one vehicle and nothing else."""
+
+    vid: str
+
+
+class TakeControl(VehicleCommand):
+    """SUMO's speed checks and lane changes off: the controller drives the vehicle."""
+
+
+class Resume(VehicleCommand):
+    """Release a vehicle from its SUMO stop (the user's own ramp demand)."""
+
+
+class Remove(VehicleCommand):
+    """Take a vehicle out of the simulation now (a failed merge)."""
+
+
+class KeepLane(VehicleCommand):
+    """No lane changes of SUMO's own (a ramp vehicle must not merge by itself)."""
+
+
+@dataclass(frozen=True, slots=True)
 class SetSpeed:
     vid: str
     speed: float
-
-
-@dataclass(frozen=True, slots=True)
-class TakeControl:
-    """SUMO's speed checks and lane changes off: the controller drives the vehicle."""
-
-    vid: str
-
-
-@dataclass(frozen=True, slots=True)
-class Resume:
-    """Release a vehicle from its SUMO stop (the user's own ramp demand)."""
-
-    vid: str
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,11 +43,6 @@ class ChangeLane:
 
 
 @dataclass(frozen=True, slots=True)
-class Remove:
-    vid: str
-
-
-@dataclass(frozen=True, slots=True)
 class AddVehicle:
     vid: str
     route: str
@@ -46,13 +50,6 @@ class AddVehicle:
     lane: int
     pos: float
     speed: float
-
-
-@dataclass(frozen=True, slots=True)
-class KeepLane:
-    """No lane changes of SUMO's own (a ramp vehicle must not merge by itself)."""
-
-    vid: str
 
 
 @dataclass(frozen=True, slots=True)
