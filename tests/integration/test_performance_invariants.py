@@ -7,6 +7,7 @@ import pytest
 from helpers import golden, regenerate
 
 from sumo_hov.config import Scenario
+from sumo_hov.network import merge_site
 from sumo_hov.runner import EVENTS, collect_metrics, prepare, run_scenario, simulate
 
 pytestmark = pytest.mark.sumo
@@ -67,15 +68,17 @@ def test_sumo_drives_exactly_the_commanded_speed_under_speed_mode_0(tmp_path):
     from sumo_hov.sim import Session
 
     s = Scenario().with_values({"duration": 60.0})
-    _, cfg = prepare(s, tmp_path)
+    spec, cfg = prepare(s, tmp_path)
+    av_lanes = tuple(merge_site(spec).av_lanes)  # upstream, merge region, downstream
+    limited = av_lanes[1]
     with Session(["-c", str(cfg)]) as session:
         api = session.api
-        api.lane.setMaxSpeed("merge_2", 20.0)
+        api.lane.setMaxSpeed(limited, 20.0)
         commanded: dict[str, float] = {}
         checked = 0
         for _ in range(600):
             session.step()
-            for lane in ("up_2", "merge_2", "down_2"):
+            for lane in av_lanes:
                 for vid in api.lane.getLastStepVehicleIDs(lane):
                     if vid in commanded:  # commanded at an earlier step
                         assert session.speed(vid) == commanded[vid]
@@ -86,4 +89,4 @@ def test_sumo_drives_exactly_the_commanded_speed_under_speed_mode_0(tmp_path):
                 commanded[vid] = 37.123456789
                 session.set_speed(vid, commanded[vid])
         assert checked > 1000
-        assert any(api.lane.getLastStepVehicleIDs("merge_2")), "some vehicles should be on the limited lane"
+        assert any(api.lane.getLastStepVehicleIDs(limited)), "some vehicles should be on the limited lane"

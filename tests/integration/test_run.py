@@ -52,7 +52,7 @@ def test_every_scheduled_mainline_vehicle_is_inserted_on_time(default_run):
 
 def test_undisturbed_vehicles_have_zero_delay_and_time_loss_matches_travel_time(default_run):
     _, out = default_run
-    trips = read_trips(out / TRIPINFO, MAIN_PREFIX, 38.0)
+    trips = read_trips(out / TRIPINFO, MAIN_PREFIX, Scenario().model.v_max)
     assert np.mean(trips.time_loss < 1e-9) > 0.5
     # duration - length / v_max exceeds timeLoss only by the rounding of arrival to a step
     diff = trips.step_delay - trips.time_loss
@@ -122,8 +122,8 @@ def test_doubling_the_downstream_length_leaves_every_vehicles_delay_unchanged(tm
     base = Scenario().with_values({"duration": 400.0, "seed": 3})
     short = run_scenario(base, tmp_path / "short")
     long = run_scenario(base.with_values({"downstream_length": 4000.0}), tmp_path / "long")
-    a = read_trips(tmp_path / "short" / TRIPINFO, MAIN_PREFIX, 38.0)
-    b = read_trips(tmp_path / "long" / TRIPINFO, MAIN_PREFIX, 38.0)
+    a = read_trips(tmp_path / "short" / TRIPINFO, MAIN_PREFIX, Scenario().model.v_max)
+    b = read_trips(tmp_path / "long" / TRIPINFO, MAIN_PREFIX, Scenario().model.v_max)
     loss_b = dict(zip(b.ids, b.time_loss, strict=True))
     common = [i for i in a.ids if i in loss_b]
     assert len(common) > 100
@@ -140,7 +140,7 @@ def test_a_ramp_vehicle_that_cannot_merge_is_removed_as_a_failed_merge(tmp_path)
     assert result["collisions"] == 0
     failed = [e for e in _events(tmp_path) if e["event"] == "failed"]
     assert len(failed) == result["failed_merges"]
-    assert all(float(e["x"]) < 500.0 for e in failed)
+    assert all(float(e["x"]) < s.geometry.merge_length for e in failed)
 
 
 def test_finite_ramp_demand_records_the_queue(tmp_path):
