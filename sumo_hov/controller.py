@@ -34,6 +34,7 @@ from sumo_hov.site import MergeSite
 __all__ = ["HovController", "SiteLogic"]
 
 _NONE: frozenset[str] = frozenset()
+_MERGING = Phase.MERGING  # a module constant: checked every step
 
 
 class HovController:
@@ -62,13 +63,16 @@ class HovController:
             raise ValueError("all merge sites must share one AV lane (the same lanes and offsets)")
         self.session, self.p, self.dt, self.refill = session, params, step_length, refill
         self.timing = StepTiming.of(step_length, decision_interval, params.tau)
+        self._every = self.timing.every
         self._av_types = frozenset(av_types)
         self._av_lanes = tuple(av_lanes)
         self._av_offsets = tuple(float(av_lanes[lane]) for lane in self._av_lanes)
         self.lineup = LineUp()
         self._ramp_state: dict[str, VehicleState] = {}  # ramp vehicles of every site
         self._skip_settled = skip_settled
-        self.acc = AccLoop(params, self.timing, session.getters()[2], skip_settled)
+        getters = session.getters()  # the adapter's cheapest per-step calls
+        self._view_getters, self._set_speed = getters, getters[2]
+        self.acc = AccLoop(params, self.timing, self._set_speed, skip_settled)
         # the line-up changes only by departures, arrivals, merges, and vehicles driving on
         # from lanes outside the AV lane: when none of these happened, the per-lane counts
         # tell all (vehicles keep their order along the lanes)
@@ -96,10 +100,12 @@ class HovController:
         t = self.session.time()
         self._register(t)
         view = self._read()
-        if self.timing.is_tick(t):
+        if round(t / self.dt) % self._every == 0:  # StepTiming.is_tick, inline: it runs every step
             self._overrides = {}
             for site in self.sites:
-                apply(self.session, site.decide(t, view, self._overrides))
+                commands = site.decide(t, view, self._overrides)
+                if commands:
+                    apply(self.session, commands)
         self._command(view)
 
     def step_listener(self):
@@ -167,7 +173,7 @@ class HovController:
                 raise RuntimeError(f"vehicle {intruder!r}, not an AV, is on the AV lane: restrict its permissions")
             lineup.realign(ids, self._ramp_state)
         active = (set(lineup.active) if lineup.active else _NONE) if self._skip_settled else None
-        view = session.lane_view(lineup.ids, lineup.index, counts, self._av_offsets, self.p.v_max, active)
+        view = LaneView(lineup.ids, lineup.index, counts, self._av_offsets, self._view_getters, self.p.v_max, active)
         for site in self.sites:
             site.read_m()
             if site.m is not None:  # its speed, for Eqs. (6)-(7) once it is on the AV lane
@@ -185,18 +191,18 @@ class HovController:
         for site in self.sites:
             cmd = site.command()
             if cmd is not None:
-                self.session.set_speed(cmd.vid, cmd.speed)
+                self._set_speed(cmd.vid, cmd.speed)
 
     def _any_episode(self) -> bool:
         for site in self.sites:  # noqa: SIM110 - per step: a loop is cheaper than any() of a generator
-            if site.episodes:
+            if site.appendix_a.episodes:
                 return True
         return False
 
     def _merging(self) -> bool:
         """Whether a ramp vehicle was told to change into the AV lane at the last step."""
         for site in self.sites:  # noqa: SIM110 - as in _any_episode
-            if site.attempt is not None and site.attempt.phase is Phase.MERGING:
+            if site.attempt is not None and site.attempt.phase is _MERGING:
                 return True
         return False
 

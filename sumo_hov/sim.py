@@ -144,7 +144,6 @@ class Session:
         self._get_arrived = pick("simulation_getArrivedIDList", api.simulation.getArrivedIDList)
         self._by_subscription = self.backend != "libsumo"
         self._results = None
-        self._view_getters = None
 
     @property
     def api(self):
@@ -229,12 +228,6 @@ class Session:
         if self._by_subscription:
             return self.position, self.speed, self.set_speed
         return self._get_pos, self._get_speed, self._set_speed
-
-    def lane_view(self, ids, index, counts, offsets, v_max: float, active_ids=None) -> LaneView:
-        """The AV lane after this step as a :class:`LaneView` (positions and speeds read lazily)."""
-        if self._view_getters is None:
-            self._view_getters = self.getters()
-        return LaneView(ids, index, counts, offsets, self._view_getters, v_max, active_ids)
 
     def _subscribed(self, vid: str) -> dict:
         if self._results is None:

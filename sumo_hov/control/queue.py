@@ -31,10 +31,8 @@ class RampQueue:
         self.placed = 0
         """Vehicles a managed queue has placed at x_g so far."""
         self._waiting: list[tuple[str, float]] = []  # demand mode: (ramp vehicle, departure), in order
-
-    @property
-    def managed(self) -> bool:
-        return self.site.queue != "demand"
+        self.managed = site.queue != "demand"
+        """Whether the controller places the heads (else: the user's demand, held by SUMO stops)."""
 
     def register(self, vid: str, t: float) -> list[Command]:
         """Demand mode: a ramp vehicle of the user's demand departed; it will stop at x_g."""

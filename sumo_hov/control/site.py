@@ -23,6 +23,9 @@ from sumo_hov.merge import approach_step, expected_entry_speed, region_decision
 from sumo_hov.site import MergeSite
 
 
+_WAITING, _APPROACH = Phase.WAITING, Phase.APPROACH  # module constants: the per-step path avoids Enum lookups
+
+
 class SimReader(Protocol):
     """What a site reads of the simulation besides the AV-lane view."""
 
@@ -53,6 +56,7 @@ class SiteLogic:
         self._events = events
         self.stats = SiteStats()
         self.queue = RampQueue(site, arrivals, reader.stopped_at)
+        self._managed = self.queue.managed
         self.release = ReleaseScan(site.s0, site.hold_x, p, p.v_max * timing.dt * timing.every)
         self.appendix_a = AppendixAWatch(site.s0, p, self._emit)
         self.attempt: Attempt | None = None
@@ -203,11 +207,11 @@ class SiteLogic:
         att, p, timing = self.attempt, self.p, self.timing
         v_m = self.m[1]
         state = self._ramp[att.vid]
-        if att.phase is Phase.WAITING:
-            if not self.queue.managed:
+        if att.phase is _WAITING:
+            if not self._managed:
                 return None  # SUMO holds it at its stop
             target = 0.0  # hold at x_g
-        elif att.phase is Phase.APPROACH:  # Eq. (12) with the lag, integrated exactly
+        elif att.phase is _APPROACH:  # Eq. (12) with the lag, integrated exactly
             target, state.a = approach_step(v_m, state.a, timing.dt, self._v_m0, p)
         else:  # the region rules' demand, held over the decision interval
             target, state.a = vehicle_step(v_m, state.a, att.m_demand, timing.dt, timing.decay, timing.gain, p.v_max)
