@@ -22,7 +22,6 @@ from sumo_hov.control.release import ReleaseScan
 from sumo_hov.merge import approach_step, expected_entry_speed, region_decision
 from sumo_hov.site import MergeSite
 
-
 _WAITING, _APPROACH = Phase.WAITING, Phase.APPROACH  # module constants: the per-step path avoids Enum lookups
 
 
