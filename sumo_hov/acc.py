@@ -94,11 +94,6 @@ def lag_factors(dt: float, tau: float) -> tuple[float, float]:
     return decay, -tau * math.expm1(-dt / tau)
 
 
-def lag_decay(dt: float, tau: float) -> float:
-    """The factor e^(-dt/tau) of :func:`lag_step` (0 for tau = 0)."""
-    return lag_factors(dt, tau)[0]
-
-
 def integrate_step(v, a, a_des, dt: float, tau: float, v_max: float):
     """Eqs. (2) and (3b) over one step with a^d held: ``(v_new, a_new)``, vectorised.
 
@@ -127,8 +122,13 @@ def vehicle_step(
 ) -> tuple[float, float]:
     """One vehicle's Eq. (2) and (3b) step in plain floats, bit-identical to
     :func:`integrate_step` (``decay, gain`` from :func:`lag_factors`); returns (v_new, a_new)."""
-    a_new = a_des + (a - a_des) * decay
-    v_free = v + a_des * dt + (a - a_des) * gain
+    return speed_limits(v + a_des * dt + (a - a_des) * gain, a_des + (a - a_des) * decay, v_max)
+
+
+def speed_limits(v_free: float, a_new: float, v_max: float) -> tuple[float, float]:
+    """Eq. (3b) on one vehicle's step: the speed limited to [0, v_max] (within ``SPEED_SNAP``
+    of v_max is v_max), and an acceleration state that does not push against a binding limit
+    (decision 11). Shared by the ACC step and the ramp approach."""
     if v_free >= v_max - SPEED_SNAP:
         return v_max, (0.0 if a_new > -ACC_SNAP else a_new)
     if v_free <= 0.0:

@@ -100,7 +100,7 @@ class HovController:
         t = self.session.time()
         self._register(t)
         view = self._read()
-        if round(t / self.dt) % self._every == 0:  # StepTiming.is_tick, inline: it runs every step
+        if round(t / self.dt) % self._every == 0:  # decisions at multiples of the interval, whatever the step
             self._overrides = {}
             for site in self.sites:
                 commands = site.decide(t, view, self._overrides)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sumo_hov.acc import ACC_SNAP, SPEED_SNAP, appendix_a_constants, appendix_a_max_decel, follow_demand, lag_factors
+from sumo_hov.acc import appendix_a_constants, appendix_a_max_decel, follow_demand, lag_factors, speed_limits
 from sumo_hov.config import ModelParams
 
 
@@ -223,13 +223,8 @@ def approach_flow(v: float, a: float, t: float, v_m0: float, p: ModelParams) -> 
 def approach_step(v: float, a: float, dt: float, v_m0: float, p: ModelParams) -> tuple[float, float]:
     """One step of the approach (Eq. 12 with Eq. 2, exactly) under Eq. (3b): ``(v_new, a_new)``.
 
-    The limits 0 <= v <= v_max act as in :func:`sumo_hov.acc.vehicle_step`."""
-    v_free, a_new = approach_flow(v, a, dt, v_m0, p)
-    if v_free >= p.v_max - SPEED_SNAP:
-        return p.v_max, (0.0 if a_new > -ACC_SNAP else a_new)
-    if v_free <= 0.0:
-        return 0.0, (0.0 if a_new < 0.0 else a_new)
-    return v_free, a_new
+    The limits 0 <= v <= v_max act as in :func:`sumo_hov.acc.speed_limits`."""
+    return speed_limits(*approach_flow(v, a, dt, v_m0, p), p.v_max)
 
 
 def gap_verified(x_a, x_b, p: ModelParams):

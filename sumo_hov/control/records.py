@@ -58,15 +58,6 @@ class StepTiming:
         every = max(1, round(decision_interval / step_length))
         return cls(step_length, every, decay, gain, mid_lag_factor(step_length, tau))
 
-    def is_tick(self, t: float) -> bool:
-        """Decisions at multiples of the decision interval, whatever the step length."""
-        return round(t / self.dt) % self.every == 0
-
-    @property
-    def interval(self) -> float:
-        """The decision interval [s]."""
-        return self.dt * self.every
-
 
 @dataclass
 class Attempt:
