@@ -3,7 +3,8 @@
 Commands: run (one scenario), sweep (a grid x seeds, restartable), plot and report (a sweep
 folder's figure and table), reproduce (the paper's Figs. 3-5, the step-length convergence
 study, the ablation of readings), keys (every scenario key), networks (regenerate the
-shipped networks). `sumo-hov COMMAND --help` describes each.
+shipped networks), sites (the merge sites of your own network). `sumo-hov COMMAND --help`
+describes each.
 """
 
 from __future__ import annotations
@@ -251,6 +252,10 @@ COMMANDS = {
     "keys": ("list every scenario key", "List every scenario key with its default, unit, range and meaning."),
     "networks": ("regenerate the shipped networks", "Regenerate the plain-XML sources and built nets of the "
                  "shipped geometry into FOLDER."),
+    "sites": ("find the merge sites of a network",
+              "Find every on-ramp that joins the AV lane of NET through an acceleration lane and print its "
+              "resolved geometry (or, with --json, the SiteSpecs for sumo_hov.plugin.attach). Exit codes: 0 done, "
+              "2 bad input (a missing file, an unknown lane, no sites found, a ramp too short for x_g)."),
 }  # fmt: skip
 """Each command's one-line help and its --help description."""
 
@@ -265,6 +270,36 @@ def _add_run_options(run: argparse.ArgumentParser) -> None:
     run.add_argument("--out", help="output folder (default: runs/run-<time>-seed<N>)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
     run.add_argument("--strict", action="store_true", help="exit with code 3 if a safety invariant was violated")
+
+
+def cmd_sites(args: argparse.Namespace) -> int:
+    from sumo_hov.discovery import describe, find_sites, load_net, spec_to_dict
+    from sumo_hov.site import SiteError
+
+    try:
+        net = load_net(args.net)
+        specs = find_sites(net, args.av_lanes, hold_x=args.hold_x, ramp_types=args.ramp_types)
+        if not specs:
+            raise SiteError(f"no merge sites on the AV lane {' '.join(args.av_lanes)} of {args.net}")
+        text = describe(specs, net, args.av_lanes)
+    except (OSError, SiteError) as err:
+        raise ConfigError(str(err)) from None
+    if args.json:
+        print(json.dumps({"net": str(args.net), "av_lanes": args.av_lanes,
+                          "sites": [spec_to_dict(spec) for spec in specs]}, indent=2))  # fmt: skip
+    else:
+        print(text, end="")
+    return 0
+
+
+def _add_sites_options(sites: argparse.ArgumentParser) -> None:
+    sites.add_argument("net", help="the network (.net.xml)")
+    sites.add_argument("--av-lanes", nargs="+", required=True, metavar="LANE",
+                       help="the normal lanes of the AV lane, upstream to downstream")  # fmt: skip
+    sites.add_argument("--hold-x", type=float, default=-150.0, help="x_g [m] (< 0), default -150")
+    sites.add_argument("--ramp-types", nargs="+", default=["ramp_av"], metavar="TYPE",
+                       help="vTypes of the ramp vehicles (default ramp_av)")  # fmt: skip
+    sites.add_argument("--json", action="store_true", help="print the SiteSpecs as one JSON object")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -285,8 +320,9 @@ def build_parser() -> argparse.ArgumentParser:
     cmd["reproduce"].add_argument("--quick", action="store_true", help="a few seeds, short runs (minutes)")
     _add_sweep_options(cmd["reproduce"])
     cmd["networks"].add_argument("folder", nargs="?", default="networks")
+    _add_sites_options(cmd["sites"])
     handlers = {"run": cmd_run, "sweep": cmd_sweep, "plot": cmd_plot, "report": cmd_report,
-                "reproduce": cmd_reproduce, "keys": cmd_keys, "networks": cmd_networks}  # fmt: skip
+                "reproduce": cmd_reproduce, "keys": cmd_keys, "networks": cmd_networks, "sites": cmd_sites}  # fmt: skip
     for name, func in handlers.items():
         cmd[name].set_defaults(func=func)
     return parser
