@@ -278,9 +278,10 @@ def find_sites(
     between two of them with its own length right after the lane before it, up to the first
     gap (if that junction lane is shorter than the AV lane's junction lane beside it, the
     next acceleration lane starts after a gap, and L ends there; see :func:`region_length`;
-    this is how ``resolve_sites`` checks that [0, L] is covered). A given ``merge_length`` (one value, or one per site name) is
-    used instead and must fit in that length. Sites are named by the ramp's edge ID (the
-    edge leading onto the acceleration lane) and sorted by position along the AV lane.
+    this is how ``resolve_sites`` checks that [0, L] is covered). A given ``merge_length``
+    (one value, or one per site name) is used instead and must fit in that length. Sites are
+    named by the ramp's edge ID (the edge leading onto the acceleration lane) and sorted by
+    position along the AV lane.
 
     Args:
         net: a ``sumolib.net.Net`` read with ``withInternal=True``, or a ``.net.xml`` path.
