@@ -48,7 +48,26 @@ def min_merge_spacing(p: ModelParams) -> float:
     return 2.0 * (p.h * p.v_max + p.D)
 
 
-def release_pair(x, v, hold_x: float, p: ModelParams) -> int | None:
+@dataclass(frozen=True)
+class Arrival:
+    """What the release rule predicts for m released now: T_m, its time from x_g to x = 0,
+    and v_m0, its speed there (Eqs. 10c, 11). :meth:`paper` gives the paper's prediction
+    (constant a_max); a ramp whose speed limits bind has its own (decision 20)."""
+
+    t_m: float
+    v_m0: float
+
+    @classmethod
+    def paper(cls, hold_x: float, p: ModelParams) -> Arrival:
+        t_m = hold_time(hold_x, p)
+        return cls(t_m, _entry_target(t_m, p))
+
+
+def _arrival(hold_x: float, p: ModelParams, arrival: Arrival | None) -> Arrival:
+    return arrival if arrival is not None else Arrival.paper(hold_x, p)
+
+
+def release_pair(x, v, hold_x: float, p: ModelParams, edge: float | None = None, arrival: Arrival | None = None):
     """Eqs. (8)-(11): index ``i`` of the pair (b = i, a = i + 1) that allows release now.
 
     ``x`` and ``v`` describe the AV-lane vehicles sorted by increasing x; only the pairs
@@ -56,28 +75,46 @@ def release_pair(x, v, hold_x: float, p: ModelParams) -> int | None:
     vehicle with x >= 0. Of all pairs that satisfy the rule, the one nearest the merge
     region is returned; None if none. Written in plain floats, scanning from the merge
     region upstream, because it runs at every decision while m waits.
+
+    ``edge`` (the x of the AV lane's upstream end, < 0) adds the open lane (decision 21):
+    a virtual b at ``edge`` cruising at v_max behind the first vehicle (i = -1), and a
+    virtual a at x = +inf ahead of the last one if no vehicle has reached x = 0
+    (i + 1 = len(x)). Pairs of real vehicles come first, so wherever the paper's rule
+    releases, it releases the same pair. Without ``edge``: the paper's pairs only.
     """
     n = len(x)
     n_b = 0
     while n_b < n and x[n_b] < 0.0:  # Eq. (8): only pairs whose b has x_b < 0
         n_b += 1
-    n_b = min(n_b, n - 1)
-    t_m = hold_time(hold_x, p)
-    for i in range(n_b - 1, -1, -1):
-        if pair_releases(x[i], v[i], x[i + 1], v[i + 1], t_m, p):
+    n_real = min(n_b, n - 1)
+    arr = _arrival(hold_x, p, arrival)
+    t_m = arr.t_m
+    for i in range(n_real - 1, -1, -1):
+        if pair_releases(x[i], v[i], x[i + 1], v[i + 1], t_m, p, arr.v_m0):
             return i
+    if edge is None:
+        return None
+    if n_b == n and n > 0:  # no vehicle at or past x = 0: the last one has a virtual a
+        if pair_releases(x[n - 1], v[n - 1], math.inf, p.v_max, t_m, p, arr.v_m0):
+            return n - 1
+    x_a, v_a = (x[0], v[0]) if n else (math.inf, p.v_max)
+    if pair_releases(edge, p.v_max, x_a, v_a, t_m, p, arr.v_m0):
+        return -1
     return None
 
 
-def pair_releases(x_b, v_b, x_a, v_a, t_m: float, p: ModelParams) -> bool:
+def pair_releases(x_b, v_b, x_a, v_a, t_m: float, p: ModelParams, v_m0: float | None = None) -> bool:
     """Eqs. (9)-(11) for one pair with x_b < 0: a wide gap whose a reaches x = 0 before m
-    could (t_m = T_m, Eq. 10c) and whose b after, with the margins of Eq. (11)."""
+    could (t_m = T_m, Eq. 10c) and whose b after, with the margins of Eq. (11). A virtual
+    a at x_a = +inf (no vehicle ahead) satisfies the a side; ``v_m0`` defaults to the
+    paper's a_max T_m."""
     h, d, t_v = p.h, p.D, p.t_v
     if not x_a >= x_b + 2.0 * (h * v_b + d):  # Eq. (9): gaps between platoons
         return False
     if not (v_a > 0.0 and v_b > 0.0):  # a vehicle at rest never reaches x = 0 (t = inf)
         return False
-    v_m0 = _entry_target(t_m, p)
+    if v_m0 is None:
+        v_m0 = _entry_target(t_m, p)
     t_a, t_b = -x_a / v_a, -x_b / v_b
     return (
         t_a < t_m < t_b
@@ -86,7 +123,18 @@ def pair_releases(x_b, v_b, x_a, v_a, t_m: float, p: ModelParams) -> bool:
     )
 
 
-def release_lookahead(x, v_max: float, hold_x: float, p: ModelParams, margin: float = 0.01, leave_out=()) -> float:
+def open_lane_releases(edge: float, hold_x: float, p: ModelParams, arrival: Arrival | None = None) -> bool:
+    """Whether an empty AV lane whose upstream end is at x = ``edge`` releases m (the
+    virtual pair of decision 21); False means a site that sees too little of the AV lane
+    upstream never releases onto an empty lane."""
+    arr = _arrival(hold_x, p, arrival)
+    return pair_releases(edge, p.v_max, math.inf, p.v_max, arr.t_m, p, arr.v_m0)
+
+
+def release_lookahead(
+    x, v_max: float, hold_x: float, p: ModelParams, margin: float = 0.01, leave_out=(), edge: float | None = None,
+    arrival: Arrival | None = None,
+) -> float:  # fmt: skip
     """How far a line-up cruising at v_max can advance before Eqs. (8)-(11) could release.
 
     ``x`` is sorted as for :func:`release_pair`, every vehicle at exactly v_max. Returns a
@@ -99,17 +147,27 @@ def release_lookahead(x, v_max: float, hold_x: float, p: ModelParams, margin: fl
     passes one threshold; so only pairs with a wide gap and their b side open count, each by
     its distance to that threshold. Pairs (by the index of b) in ``leave_out`` are not
     considered (their vehicles do not cruise: the caller evaluates them itself).
+
+    With ``edge`` (the open lane of :func:`release_pair`): the virtual b stands still at
+    ``edge``, so its pair's spacing grows and Eq. (9) opens once x_a passes edge + the wide
+    gap; its b side never changes. The pair of the last vehicle and a virtual a has its a
+    side open and its b side only worsening: it releases now or never.
     """
     n = len(x)
     n_b = 0
     while n_b < n and x[n_b] < 0.0:
         n_b += 1
     n_b = min(n_b, n - 1)
-    t_m = hold_time(hold_x, p)
-    v_m0 = _entry_target(t_m, p)
+    arr = _arrival(hold_x, p, arrival)
+    t_m, v_m0 = arr.t_m, arr.v_m0
     h, d, t_v, v = p.h, p.D, p.t_v, v_max
     x_star = max(-v * t_m, -v * (t_m - d / v - (h + t_v) * v_m0 / v + t_v))  # a side of (10), (11a)
     wide = 2.0 * (h * v + d)
+
+    def b_side_open(x_b: float) -> bool:
+        t_b = -x_b / v
+        return t_m < t_b and t_m < t_b - d / v - h - t_v + t_v * v_m0 / v
+
     best = math.inf
     for i in range(n_b):
         if i in leave_out:
@@ -117,10 +175,16 @@ def release_lookahead(x, v_max: float, hold_x: float, p: ModelParams, margin: fl
         x_b, x_a = x[i], x[i + 1]
         if x_a < x_b + wide - margin:  # Eq. (9) fails, and keeps failing
             continue
-        t_b = -x_b / v
-        if not (t_m < t_b and t_m < t_b - d / v - h - t_v + t_v * v_m0 / v):  # b side closed for good
+        if not b_side_open(x_b):  # b side closed for good
             continue
         ahead = x_star - x_a - margin
+        if ahead <= 0.0:
+            return 0.0
+        best = min(best, ahead)
+    if edge is not None and n and x[n - 1] < 0.0 and n - 1 not in leave_out and b_side_open(x[n - 1]):
+        return 0.0  # the last vehicle and the virtual a ahead of it release now
+    if edge is not None and n and -1 not in leave_out and b_side_open(edge):
+        ahead = max(x_star, edge + wide) - x[0] - margin
         if ahead <= 0.0:
             return 0.0
         best = min(best, ahead)

@@ -56,7 +56,7 @@ class SiteLogic:
         self.stats = SiteStats()
         self.queue = RampQueue(site, arrivals, reader.stopped_at)
         self._managed = self.queue.managed
-        self.release = ReleaseScan(site.s0, site.hold_x, p, p.v_max * timing.dt * timing.every)
+        self.release = ReleaseScan(site.s0, site.hold_x, p, p.v_max * timing.dt * timing.every, edge=-site.s0)
         self.appendix_a = AppendixAWatch(site.s0, p, self._emit)
         self.attempt: Attempt | None = None
         self.next_attempt: Attempt | None = None
@@ -121,12 +121,13 @@ class SiteLogic:
         pair = self.release.find(view, att.vid)
         if pair is None:
             return
+        b_id, a_id = pair
         att.phase, att.release_at = Phase.APPROACH, t
         self.stats.waits.append(t - att.head_at)
         self.stats.queue_times.append(t - att.queued_at)
         if not self.queue.managed:
             out += [Resume(att.vid), TakeControl(att.vid)]
-        self._emit(t, "release", att.vid, x_m, v_m, a=view.ids[pair + 1], b=view.ids[pair])
+        self._emit(t, "release", att.vid, x_m, v_m, a=a_id, b=b_id)
 
     def _region_tick(self, t, view, att: Attempt, x_m: float, v_m: float, overrides, out: list[Command]) -> None:
         """The region rules (Eqs. 4, 5, 13-16) for m and its neighbours a and b; the gate."""
@@ -139,7 +140,7 @@ class SiteLogic:
         a_id = view.ids[j] if j < len(view.ids) else None
         b_id = view.ids[j - 1] if j > 0 else None
         x_a, v_a = (view.x(j) - s0, view.v(j)) if a_id else (np.inf, p.v_max)
-        x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (-np.inf, p.v_max)
+        x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (-s0, p.v_max)  # the open lane's b
         d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._ramp[att.vid].a, site.merge_length, p)
         att.m_demand = d.m_demand
         if d.b_demand is not None and b_id is not None:

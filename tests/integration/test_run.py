@@ -135,8 +135,9 @@ def test_doubling_the_downstream_length_leaves_every_vehicles_delay_unchanged(tm
 def test_a_ramp_vehicle_that_cannot_merge_is_removed_as_a_failed_merge(tmp_path):
     s = Scenario().with_values({"duration": 200.0, "merge_min_gap": 200.0})
     result = run_scenario(s, tmp_path)
-    assert result["merges"] == 0
-    assert result["failed_merges"] >= 2
+    merged = [e for e in _events(tmp_path) if e["event"] == "merge"]
+    assert all(e["b"] == "av.0" for e in merged)  # 200 m are free only ahead of the first AV (decision 21)
+    assert result["merges"] == len(merged) and result["failed_merges"] >= 2
     assert result["collisions"] == 0
     failed = [e for e in _events(tmp_path) if e["event"] == "failed"]
     assert len(failed) == result["failed_merges"]
@@ -257,7 +258,7 @@ def test_mainline_positions_at_a_given_time_do_not_depend_on_the_step_length(tmp
     from sumo_hov.network import merge_site
     from sumo_hov.sim import Session
 
-    seen, t_end = {}, 20.0
+    seen, t_end = {}, 10.5  # the first ramp vehicle, released onto the empty lane at 0.2 s, merges at 10.7 s
     for step in (0.1, 0.025):
         s = Scenario().with_values({"duration": 30.0, "step_length": step})
         spec, cfg = prepare(s, tmp_path / f"s{step}")
@@ -269,7 +270,7 @@ def test_mainline_positions_at_a_given_time_do_not_depend_on_the_step_length(tmp
             assert ctrl.merges == 0
             api = session.api
             seen[step] = {v: api.vehicle.getLanePosition(v) for v in api.vehicle.getIDList() if v.startswith("av")}
-    assert len(seen[0.1]) > 10 and seen[0.1].keys() == seen[0.025].keys()
+    assert len(seen[0.1]) > 5 and seen[0.1].keys() == seen[0.025].keys()
     for vid, x in seen[0.1].items():
         assert seen[0.025][vid] == pytest.approx(x, abs=1e-6)
 

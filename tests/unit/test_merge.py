@@ -17,6 +17,7 @@ from sumo_hov.merge import (
     gap_verified,
     hold_time,
     min_merge_spacing,
+    open_lane_releases,
     pair_releases,
     region_decision,
     release_lookahead,
@@ -169,6 +170,84 @@ def test_release_lookahead_is_a_distance_the_line_up_can_advance_without_a_relea
             assert release_pair(list(x + shift), v, X_G, p) is None, (list(x), shift, ahead)
         aheads.append(ahead)
     assert len(aheads) > 100 and min(aheads) > 0.0 and np.median(aheads) > 20.0
+
+
+def _open_lane_pairs_by_definition(x, v, edge, p):
+    """Decision 21 by definition: the line-up with a virtual b at ``edge`` (v_max) behind it
+    and, if no vehicle has reached x = 0, a virtual a at +inf ahead; every qualifying pair
+    at once, as indices into the real line-up (-1: virtual b; len(x) - 1 with a virtual a)."""
+    xv = np.concatenate([[edge], x, [np.inf]])
+    vv = np.concatenate([[p.v_max], v, [p.v_max]])
+    real = _release_pairs_by_definition(x, v, p) if len(x) > 1 else np.array([], dtype=int)
+    hits = set(int(i) for i in real)
+    if not (len(x) and x[-1] >= 0.0):  # the last vehicle's virtual a
+        i = len(x) - 1
+        if i >= 0 and _release_pairs_by_definition(xv[i + 1 : i + 3], vv[i + 1 : i + 3], p).size:
+            hits.add(i)
+    if _release_pairs_by_definition(xv[:2], vv[:2], p).size:
+        hits.add(-1)
+    return real, hits
+
+
+def test_the_open_lane_adds_virtual_vehicles_at_the_edges_and_keeps_the_papers_pairs_first():
+    """On random line-ups (empty ones included), with the virtual vehicles of decision 21:
+    whenever the paper's pairs release, the same pair is chosen; otherwise the virtual
+    a-pair, then the virtual b-pair, exactly when they satisfy Eqs. (8)-(11)."""
+    rng = np.random.default_rng(5)
+    opened = 0
+    for _ in range(3000):
+        n = int(rng.integers(0, 8))
+        x = np.sort(rng.uniform(-1200.0, 300.0, n))
+        v = rng.choice([0.0, 20.0, 38.0], n, p=[0.1, 0.2, 0.7])
+        edge = float(rng.uniform(-2000.0, -200.0))
+        edge = min(edge, float(x[0]) - 1.0) if n else edge
+        p = ModelParams(t_v=float(rng.choice([0.0, 2.5])))
+        real, hits = _open_lane_pairs_by_definition(x, v, edge, p)
+        got = release_pair(list(x), list(v), X_G, p, edge=edge)
+        if real.size:
+            assert got == int(real[-1]) == release_pair(list(x), list(v), X_G, p)
+        elif n - 1 in hits and n > 0:
+            assert got == n - 1
+        elif -1 in hits:
+            assert got == -1
+            opened += 1
+        else:
+            assert got is None
+    assert opened > 200
+
+
+def test_an_empty_lane_releases_when_the_controller_sees_far_enough_upstream():
+    """The virtual b at the AV lane's upstream end reaches x = 0 at -edge / v_max: it must be
+    after m (Eq. 10) with Eq. (11b)'s margin: -edge > v_max (T_m + h + T_v) + D - T_v v_m0."""
+    for t_v in (0.0, 2.5):
+        p = ModelParams(t_v=t_v)
+        t_m = hold_time(X_G, p)
+        bound = p.v_max * (t_m + p.h + t_v) + p.D - t_v * p.a_max * t_m
+        assert open_lane_releases(-bound - 0.01, X_G, p)
+        assert not open_lane_releases(-bound + 0.01, X_G, p)
+        assert release_pair([], [], X_G, p, edge=-bound - 0.01) == -1
+        assert release_pair([], [], X_G, p) is None  # the paper's rule: no pair, no release
+
+
+def test_release_lookahead_with_the_open_lane_never_skips_a_release():
+    """As above, with the virtual b standing still at the AV lane's start while the line-up
+    advances: its gap opens (Eq. 9) as the first vehicle drives away."""
+    rng = np.random.default_rng(6)
+    finite = 0
+    for _ in range(300):
+        n = int(rng.integers(1, 6))
+        x = np.sort(rng.uniform(-1500.0, 200.0, n))
+        edge = float(x[0] - rng.uniform(0.0, 1200.0))
+        p = ModelParams(t_v=float(rng.choice([0.0, 2.5])))
+        v = [38.0] * n
+        ahead = release_lookahead(list(x), 38.0, X_G, p, edge=edge)
+        if release_pair(list(x), v, X_G, p, edge=edge) is not None:
+            assert ahead == 0.0
+            continue
+        for shift in np.arange(0.0, min(ahead, 2000.0), 0.25):
+            assert release_pair(list(x + shift), v, X_G, p, edge=edge) is None, (list(x), edge, shift, ahead)
+        finite += math.isfinite(ahead)
+    assert finite > 25
 
 
 def test_approach_acceleration_follows_eq_12():

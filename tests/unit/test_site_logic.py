@@ -208,7 +208,9 @@ def test_a_merge_seen_on_the_av_lane_completes_and_the_placed_head_takes_over():
     logic.head_departed("ramp.1", 20.1)
     reader = logic._reader
     reader.where["ramp.1"] = ("ramp_0", HOLD_POS, 0.0)
-    after = FakeView([("b", -56.2, 38.0), ("ramp.0", 12.9, 29.5), ("a", 123.8, 38.0)])
+    step = P.h * P.v_max + P.D  # b leads a platoon reaching back past the AV lane's start:
+    platoon = [(f"p{k}", -56.2 - k * step, 38.0) for k in range(25, 0, -1)]  # no gap to release into
+    after = FakeView([*platoon, ("b", -56.2, 38.0), ("ramp.0", 12.9, 29.5), ("a", 123.8, 38.0)])
     logic.decide(20.1, after, {})
     assert logic.stats.merges == 1 and logic.attempt.vid == "ramp.1" and logic.attempt.phase is Phase.WAITING
     assert [ep.b for ep in logic.episodes] == ["b"]  # Appendix A watches b behind the merged m
@@ -251,3 +253,34 @@ def test_the_approach_command_follows_eq_12_exactly_from_rest():
     v, a = approach_flow(0.0, 0.0, 0.1, expected_entry_speed(X_G, P), P)
     assert cmd == SetSpeed("ramp.0", v)
     assert (logic._ramp["ramp.0"].a, logic._ramp["ramp.0"].v_set) == (a, v)
+
+
+def test_on_an_empty_av_lane_the_head_is_released_at_once():
+    """Decision 21: with nothing on the AV lane, the virtual b at its upstream end (1000 m
+    before x = 0, at v_max) arrives after m with Eq. (11b)'s margin: m goes at once."""
+    logic, reader, events = make_logic()
+    waiting_head(logic, reader)
+    logic.decide(0.2, FakeView([]), {})
+    assert logic.attempt.phase is Phase.APPROACH
+    assert events[-1]["event"] == "release" and events[-1]["a"] is None and events[-1]["b"] is None
+
+
+def test_behind_the_last_av_the_open_space_counts_as_a_gap():
+    """One AV just upstream of x = 0 and nothing behind it: the pair (virtual b, AV) releases."""
+    logic, reader, events = make_logic()
+    waiting_head(logic, reader)
+    logic.decide(0.2, FakeView([("lone", -60.0, 38.0)]), {})
+    assert logic.attempt.phase is Phase.APPROACH
+    assert events[-1]["a"] == "lone" and events[-1]["b"] is None
+
+
+def test_a_site_that_sees_too_little_of_the_av_lane_upstream_does_not_release_onto_it():
+    """With the AV lane starting 300 m before x = 0 an AV could appear there and reach the
+    merge region before m: the virtual b blocks the release (attach warns about such sites)."""
+    near = MergeSite(**{**SITE.__dict__, "s0": 300.0, "av_lanes": dict(SITE.av_lanes),
+                        "ramp_lanes": dict(SITE.ramp_lanes), "accel_lanes": dict(SITE.accel_lanes)})  # fmt: skip
+    reader, events = FakeReader(), []
+    logic = SiteLogic(near, P, StepTiming.of(0.1, 0.1, P.tau), reader, {}, events)
+    waiting_head(logic, reader)
+    logic.decide(0.2, FakeView([]), {})
+    assert logic.attempt.phase is Phase.WAITING
