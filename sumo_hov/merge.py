@@ -94,9 +94,9 @@ def release_pair(x, v, hold_x: float, p: ModelParams, edge: float | None = None,
             return i
     if edge is None:
         return None
-    if n_b == n and n > 0:  # no vehicle at or past x = 0: the last one has a virtual a
-        if pair_releases(x[n - 1], v[n - 1], math.inf, p.v_max, t_m, p, arr.v_m0):
-            return n - 1
+    # no vehicle at or past x = 0: the last one has a virtual a
+    if n_b == n and n > 0 and pair_releases(x[n - 1], v[n - 1], math.inf, p.v_max, t_m, p, arr.v_m0):
+        return n - 1
     x_a, v_a = (x[0], v[0]) if n else (math.inf, p.v_max)
     if pair_releases(edge, p.v_max, x_a, v_a, t_m, p, arr.v_m0):
         return -1
