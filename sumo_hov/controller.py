@@ -27,13 +27,58 @@ from sumo_hov.control.commands import apply
 from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.records import Phase, StepTiming, VehicleState
 from sumo_hov.control.site import SiteLogic
-from sumo_hov.metrics import mean_or_nan, normalised_rms
+from sumo_hov.metrics import max_or_nan, mean_or_nan, normalised_rms, quantile_or_nan
 from sumo_hov.sim import LaneView, Session
 from sumo_hov.site import MergeSite
 
-__all__ = ["HovController", "SiteLogic"]
+__all__ = ["ControlError", "HovController", "SiteLogic"]
 
 _NONE: frozenset[str] = frozenset()
+
+
+class ControlError(RuntimeError):
+    """The simulation did something the controller cannot go on from: a vehicle that is not
+    an AV on the AV lane, a ramp vehicle there without a merge, a teleported vehicle."""
+
+
+class _AvPath:
+    """The AV lane's normal lanes by edge, for finding where a route leaves it."""
+
+    def __init__(self, session: Session, lanes: tuple[str, ...], offsets: tuple[float, ...]):
+        self._session = session
+        normal = [(lane, s) for lane, s in zip(lanes, offsets, strict=True) if not lane.startswith(":")]
+        self.lane_of = {lane.rpartition("_")[0]: lane for lane, _ in normal}
+        self.next_edge = {
+            a.rpartition("_")[0]: b.rpartition("_")[0] for (a, _), (b, _) in zip(normal, normal[1:], strict=False)
+        }
+        self._end = {}
+        for lane, s in normal:
+            self._end[lane.rpartition("_")[0]] = s + session.api.lane.getLength(lane)
+        self._links: dict[str, frozenset[str]] = {}
+
+    def leave_point(self, route: tuple[str, ...], distance: float) -> float | None:
+        """s at which an AV on the AV lane with the route ``route`` ahead must be handed back:
+        ``distance`` before the end of the last AV-lane lane it can drive on; None if it can
+        stay on the AV lane to its destination or to the AV lane's end."""
+        for k, edge in enumerate(route):
+            if edge not in self.lane_of:
+                continue
+            nxt = route[k + 1] if k + 1 < len(route) else None
+            if nxt is None or nxt == self.next_edge.get(edge):
+                continue
+            if edge not in self.next_edge and nxt in self._links_of(self.lane_of[edge]):
+                return None  # drives on from the AV lane's end
+            return self._end[edge] - distance
+        return None
+
+    def _links_of(self, lane: str) -> frozenset[str]:
+        links = self._links.get(lane)
+        if links is None:
+            links = frozenset(link[0].rpartition("_")[0] for link in self._session.api.lane.getLinks(lane))
+            self._links[lane] = links
+        return links
+
+
 _MERGING = Phase.MERGING  # a module constant: checked every step
 
 
@@ -53,6 +98,7 @@ class HovController:
         ramp_arrivals: dict[str, np.ndarray] | None = None,
         skip_settled: bool = True,
         refill: str = "gate",
+        handback_distance: float = 300.0,
     ):
         if not sites:
             raise ValueError("at least one merge site is needed")
@@ -72,7 +118,7 @@ class HovController:
         self._skip_settled = skip_settled
         getters = session.getters()  # the adapter's cheapest per-step calls
         self._view_getters, self._set_speed = getters, getters[2]
-        self.acc = AccLoop(params, self.timing, self._set_speed, skip_settled)
+        self.acc = AccLoop(params, self.timing, self._set_speed, skip_settled, session.acceleration)
         # the line-up changes only by departures, arrivals, merges, and vehicles driving on
         # from lanes outside the AV lane: when none of these happened, the per-lane counts
         # tell all (vehicles keep their order along the lanes)
@@ -87,11 +133,26 @@ class HovController:
             )
             for site in sites
         ]
+        for k, logic in enumerate(self.sites):
+            logic.index = k
         self._demand_sites = [logic for logic in self.sites if not logic.queue.managed]
         self._ramp_types = frozenset(t for logic in self._demand_sites for t in logic.site.ramp_types)
         self._foreign: set[str] = set()  # vehicles that are not AVs: must never be on the AV lane
         self._overrides: dict[str, float] = {}
         self.departed_by_type: dict[str, int] = {}
+        # AVs that join and leave (docs/PLUGIN.md): only vehicles on the AV lane are driven;
+        # an AV whose route leaves the AV lane is handed back to SUMO before it must leave
+        self.handback_distance = handback_distance
+        self._path = _AvPath(session, self._av_lanes, self._av_offsets)
+        self._departed_types: dict[str, str] = {}  # this step's departures
+        self._arrived: frozenset[str] = _NONE
+        self._modes: dict[str, tuple[int, int]] = {}  # SUMO's modes of each driven AV, to give back
+        self._leaving: dict[str, float] = {}  # AV -> s at which it is handed back
+        self._pending_site: dict[str, int] = {}  # vehicles SUMO could not insert yet -> their site (-1: none)
+        self.joined = 0
+        """AVs taken over on the AV lane that neither departed there nor merged at a site."""
+        self.handed_back = 0
+        """AVs given back to SUMO (their route leaves the AV lane, or they drove off its end)."""
 
     # --- the pipeline --------------------------------------------------------------------
     def step(self) -> None:
@@ -99,13 +160,24 @@ class HovController:
         self.session.refresh()
         t = self.session.time()
         self._register(t)
+        teleports = self.session.starting_teleports()
+        if teleports:
+            self._check_teleports(teleports)
         view = self._read()
         if round(t / self.dt) % self._every == 0:  # decisions at multiples of the interval, whatever the step
             self._overrides = {}
+            state = self.lineup.state
             for site in self.sites:
+                before = len(self._overrides)
                 commands = site.decide(t, view, self._overrides)
+                if len(self._overrides) != before:  # Eq. (13)/(16) on b: its disturbance is this site's
+                    for vid in self._overrides:
+                        if vid in state:
+                            state[vid].cause = site.index
                 if commands:
                     apply(self.session, commands)
+            if self._demand_sites:
+                self._sample_ramps()
         self._command(view)
 
     def step_listener(self):
@@ -124,6 +196,9 @@ class HovController:
     def _register(self, t: float) -> None:
         departed, arrived = self.session.departed(), self.session.arrived()
         self._lineup_may_change = bool(departed or arrived)
+        self._arrived = frozenset(arrived) if arrived else _NONE
+        if self._departed_types:
+            self._departed_types = {}
         for vid in departed:
             vtype = self.session.vehicle_type(vid)
             self.departed_by_type[vtype] = self.departed_by_type.get(vtype, 0) + 1
@@ -132,10 +207,11 @@ class HovController:
             if vtype not in self._av_types:
                 self._foreign.add(vid)
                 continue
-            self.session.take_control(vid)
+            self._departed_types[vid] = vtype  # driven once it is seen on the AV lane
             for logic in self.sites:
                 held = logic.head_departed(vid, t)
-                if held is not None:
+                if held is not None:  # a placed ramp head: held at x_g from this step on
+                    self.session.take_control(vid)
                     apply(self.session, held)
         for vid in arrived:
             self._foreign.discard(vid)
@@ -162,23 +238,134 @@ class HovController:
             or entered != self._entered
             or sum(counts) != len(lineup.ids)
             or self._merging()
+            or self.acc.released
         ):
             ids, counts = session.lane_vehicles(lanes)
         else:
             ids = lineup.ids
         self._entered = entered
         if ids != lineup.ids:
-            if self._foreign and not self._foreign.isdisjoint(ids):
-                intruder = sorted(self._foreign.intersection(ids))[0]
-                raise RuntimeError(f"vehicle {intruder!r}, not an AV, is on the AV lane: restrict its permissions")
+            self._admit(ids)
             lineup.realign(ids, self._ramp_state)
         active = (set(lineup.active) if lineup.active else _NONE) if self._skip_settled else None
         view = LaneView(lineup.ids, lineup.index, counts, self._av_offsets, self._view_getters, self.p.v_max, active)
+        if self._leaving:
+            self._hand_back_leaving(view)
         for site in self.sites:
             site.read_m()
             if site.m is not None:  # its speed, for Eqs. (6)-(7) once it is on the AV lane
                 self._ramp_state[site.attempt.vid].v_seen = site.m[1]
         return view
+
+    def _admit(self, ids: tuple[str, ...]) -> None:
+        """Take over the vehicles new to the AV lane, give back those that left it alive."""
+        state, session = self.lineup.state, self.session
+        present = set(ids)
+        for vid in [vid for vid in state if vid not in present]:
+            self._leaving.pop(vid, None)
+            modes = self._modes.pop(vid, None)
+            if vid in self.acc.released:
+                self.acc.released.discard(vid)  # handed back already; SUMO moved it off
+            elif vid not in self._arrived and modes is not None:
+                session.hand_back(vid, *modes)  # drove off the AV lane's end: SUMO drives it on
+                self.handed_back += 1
+        for vid in ids:
+            if vid in state:
+                continue
+            if vid in self._foreign:
+                raise ControlError(self._intrusion(vid, self.session.vehicle_type(vid)))
+            merged = self._ramp_state.get(vid)
+            if merged is None:
+                vtype = self._departed_types.get(vid)
+                if vtype is None:  # came from another lane: a join
+                    vtype = session.vehicle_type(vid)
+                    if vtype not in self._av_types:
+                        raise ControlError(self._intrusion(vid, vtype))
+                    self.joined += 1
+                if vtype in self._ramp_types or self._is_ramp_head(vid):
+                    raise ControlError(
+                        f"ramp vehicle {vid!r} (vType {vtype!r}) reached the AV lane without a merge by the controller"
+                    )
+            elif not self._merged_now(vid):
+                raise ControlError(f"ramp vehicle {vid!r} reached the AV lane without a merge by the controller")
+            self._modes[vid] = session.modes(vid) if merged is None else (31, 1621)
+            if merged is None:
+                session.take_control(vid)
+            leave_at = self._path.leave_point(session.route_ahead(vid), self.handback_distance)
+            if leave_at is not None:
+                self._leaving[vid] = leave_at
+
+    def _hand_back_leaving(self, view: LaneView) -> None:
+        """Hand back to SUMO every AV that reached the point where its route leaves the AV lane."""
+        index = view.index
+        for vid, s in list(self._leaving.items()):
+            i = index.get(vid)
+            if i is not None and view.x(i) >= s:
+                del self._leaving[vid]
+                self.session.hand_back(vid, *self._modes.pop(vid))
+                self.acc.released.add(vid)
+                self.lineup.active.add(vid)
+                self.handed_back += 1
+
+    def _intrusion(self, vid: str, vtype: str) -> str:
+        ramp = sorted({t for logic in self.sites for t in logic.site.ramp_types})
+        return (
+            f"vehicle {vid!r} of vType {vtype!r} is on the AV lane, and {vtype!r} is neither an AV type "
+            f"({', '.join(sorted(self._av_types - set(ramp)))}) nor a ramp type ({', '.join(ramp)}): add it to "
+            "av_types (mainline AVs) or to its site's ramp_types, or restrict the AV lane's permissions"
+        )
+
+    def _is_ramp_head(self, vid: str) -> bool:
+        return any(
+            att is not None and att.vid == vid for logic in self.sites for att in (logic.attempt, logic.next_attempt)
+        )
+
+    def _merged_now(self, vid: str) -> bool:
+        return any(logic.attempt is not None and logic.attempt.vid == vid and logic.attempt.phase is _MERGING
+                   for logic in self.sites)  # fmt: skip
+
+    def _sample_ramps(self) -> None:
+        """Per decision tick, for the sites of the user's demand: how many of each ramp's
+        vehicles SUMO could not insert, and whether the queue reaches back to the ramp's start."""
+        pending = self.session.pending()
+        if pending or self._pending_site:
+            known = self._pending_site
+            self._pending_site = {vid: known[vid] if vid in known else self._site_of_route(vid) for vid in pending}
+        counts = [0] * len(self.sites)
+        for k in self._pending_site.values():
+            if k >= 0:
+                counts[k] += 1
+        room = 2.0 * (self.p.vehicle_length + self.p.min_gap)
+        for logic in self._demand_sites:
+            st, k = logic.stats, logic.index
+            st.pending = counts[k]
+            st.pending_max = max(st.pending_max, counts[k])
+            waiting = logic.queue.waiting_ids()
+            spilled = counts[k] > 0
+            if waiting and not spilled:
+                lane, pos, speed = self.session.vehicle_state(waiting[-1])
+                spilled = lane == logic.first_ramp_lane and pos < room and speed < 1.0
+            st.spill_samples += spilled
+
+    def _site_of_route(self, vid: str) -> int:
+        edges = set(self.session.route(vid))
+        for logic in self._demand_sites:
+            if (
+                logic.site.hold_lane.rpartition("_")[0] in edges
+                and self.session.vehicle_type(vid) in logic.site.ramp_types
+            ):
+                return logic.index
+        return -1
+
+    def _check_teleports(self, teleports: tuple[str, ...]) -> None:
+        """No vehicle of the controller's may be teleported (it would reach the AV lane unmerged)."""
+        queued = {vid for logic in self._demand_sites for vid in logic.queue.waiting_ids()}
+        for vid in teleports:
+            if vid in self.lineup.state or vid in self._ramp_state or vid in queued:
+                raise ControlError(
+                    f"SUMO teleported vehicle {vid!r} (a vehicle on the AV lane or queued at a site): run SUMO "
+                    "with --time-to-teleport -1 (docs/PLUGIN.md)"
+                )
 
     def _command(self, view: LaneView) -> None:
         """The ACC loop for every AV that is active, follows an active AV, or is overridden
@@ -186,7 +373,12 @@ class HovController:
         if not self._skip_settled or view.active_ids or self._overrides or self._any_episode():
             index = view.index
             overrides = {index[vid]: demand for vid, demand in self._overrides.items() if vid in index}
-            braking = {index[b] for site in self.sites for b in site.braking() if b in index}
+            braking = set()
+            for site in self.sites:
+                for b in site.braking():
+                    if b in index:
+                        braking.add(index[b])
+                        self.lineup.state[b].cause = site.index
             self.acc.run(view, self.lineup, overrides, braking)
         for site in self.sites:
             cmd = site.command()
@@ -251,16 +443,46 @@ class HovController:
         }
 
     def site_metrics(self, t_max: float | None = None) -> dict[str, dict]:
-        """Per-site merges, merge rate, failed merges, mean wait and entry speed."""
+        """Per-site results (docs/PLUGIN.md, *Per-site results*): merges, releases, failed
+        merges, merge rate, head-of-queue wait and time in queue (mean, 95th percentile,
+        largest), queue length (time mean, largest), queue spill-back, vehicles SUMO could
+        not insert, entry speed, and a_tot/d_tot of the AV-lane accelerations this site's
+        merges caused (Eqs. 6-7 normalised by this site's merges and T_max)."""
         t_max = t_max if t_max is not None else self.session.time()
         out = {}
         for logic in self.sites:
             st = logic.stats
+            acc_sq, dec_sq = self.acc.site_sq.get(logic.index, (0.0, 0.0))
+            samples = st.queue_samples
             out[logic.site.name] = {
                 "merges": st.merges,
-                "merge_rate_per_s": st.merges / t_max if t_max > 0 else float("nan"),
+                "releases": st.releases,
                 "failed_merges": st.failed_merges,
+                "merge_rate_per_s": st.merges / t_max if t_max > 0 else float("nan"),
                 "mean_wait_s": mean_or_nan(st.waits),
+                "p95_wait_s": quantile_or_nan(st.waits, 0.95),
+                "max_wait_s": max_or_nan(st.waits),
+                "mean_queue_time_s": mean_or_nan(st.queue_times),
+                "p95_queue_time_s": quantile_or_nan(st.queue_times, 0.95),
+                "max_queue_time_s": max_or_nan(st.queue_times),
+                "mean_queue_length": st.queue_sum / samples if samples else float("nan"),
+                "max_queue_length": st.queue_max if samples else float("nan"),
+                "spillback_share": st.spill_samples / samples if samples and not logic.queue.managed else float("nan"),
+                "not_inserted": st.pending if not logic.queue.managed else float("nan"),
+                "max_not_inserted": st.pending_max if not logic.queue.managed else float("nan"),
                 "entry_speed_mps": mean_or_nan(st.entry_speeds),
+                "a_tot": normalised_rms(acc_sq, st.merges, t_max),
+                "d_tot": normalised_rms(dec_sq, st.merges, t_max),
             }
         return out
+
+    def metrics_frame(self, t_max: float | None = None):
+        """:meth:`site_metrics` as a tidy pandas DataFrame: one row per site and metric."""
+        import pandas as pd
+
+        rows = [
+            {"site": site, "metric": name, "value": float(value)}
+            for site, metrics in self.site_metrics(t_max).items()
+            for name, value in metrics.items()
+        ]
+        return pd.DataFrame(rows, columns=["site", "metric", "value"])

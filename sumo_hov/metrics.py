@@ -61,3 +61,13 @@ def normalised_rms(integral: float, merges: int, t_max: float) -> float:
 def mean_or_nan(values) -> float:
     values = np.asarray(values, dtype=float)
     return float(values.mean()) if values.size else math.nan
+
+
+def quantile_or_nan(values, q: float) -> float:
+    values = np.asarray(values, dtype=float)
+    return float(np.quantile(values, q)) if values.size else math.nan
+
+
+def max_or_nan(values) -> float:
+    values = np.asarray(values, dtype=float)
+    return float(values.max()) if values.size else math.nan

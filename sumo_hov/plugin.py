@@ -20,14 +20,16 @@ controller one at a time per site.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 from sumo_hov.config import ModelParams
-from sumo_hov.controller import HovController
+from sumo_hov.controller import ControlError, HovController
+from sumo_hov.merge import open_lane_releases
 from sumo_hov.sim import Session
 from sumo_hov.site import MergeSite, SiteError, SiteSpec, resolve_sites
 
-__all__ = ["SiteError", "SiteSpec", "MergeSite", "HovController", "attach"]
+__all__ = ["ControlError", "SiteError", "SiteSpec", "SiteWarning", "MergeSite", "HovController", "attach"]
 
 
 def attach(
@@ -38,6 +40,7 @@ def attach(
     av_types: Sequence[str] = ("av",),
     decision_interval: float = 0.1,
     backend: str | None = None,
+    handback_distance: float = 300.0,
 ) -> HovController:
     """A controller for a running simulation.
 
@@ -50,20 +53,80 @@ def attach(
         av_types: vTypes of the mainline AVs (the ramp types come from the sites).
         decision_interval: interval of the release and merge decisions [s].
         backend: ``"libsumo"`` or ``"traci"``; guessed from ``api`` if not given.
+        handback_distance: an AV whose route leaves the AV lane is given back to SUMO this
+            far [m] before the end of the last AV-lane lane it may use (docs/PLUGIN.md).
 
     Raises:
         SiteError: a site does not fit the network (unknown lane, hold point outside the
-            ramp, merge region longer than the acceleration lane, ...).
+            ramp, merge region longer than the acceleration lane, ...), a named vType is not
+            loaded, or SUMO does not run with ballistic steps.
+
+    Warns:
+        SiteWarning: SUMO may teleport vehicles, or a site sees too little of the AV lane
+            upstream to release onto an empty lane.
     """
     session = Session.attach(api, backend)
+    params = params or ModelParams()
     resolved = resolve_sites(api, av_lanes, sites)
-    step_length = session.step_length()
     ramp_types = tuple(t for spec in sites for t in spec.ramp_types)
+    check_types(session.vehicle_types(), av_types, sites)
+    check_options(session)
+    for site in resolved:
+        if not open_lane_releases(-site.s0, site.hold_x, params):
+            warnings.warn(
+                f"site {site.name!r}: the AV lane starts only {site.s0:.0f} m before x = 0; an AV unseen there could "
+                "reach the merge region before a ramp vehicle released now, so none is released onto an empty lane "
+                "(docs/MODEL.md, decision 21): list AV lanes further upstream",
+                SiteWarning,
+                stacklevel=2,
+            )
     return HovController(
         session,
         resolved,
-        params or ModelParams(),
-        step_length,
+        params,
+        session.step_length(),
         decision_interval,
         av_types=tuple(av_types) + ramp_types,
+        handback_distance=handback_distance,
     )
+
+
+class SiteWarning(UserWarning):
+    """The simulation runs, but not as the paper's method needs (the message says why)."""
+
+
+def check_types(loaded: Sequence[str], av_types: Sequence[str], sites: Sequence[SiteSpec]) -> None:
+    """Every named AV and ramp type must be one the simulation has loaded."""
+    known = set(loaded)
+    named = [("av_types", t) for t in av_types] + [
+        (f"site {s.name!r} ramp_types", t) for s in sites for t in s.ramp_types
+    ]
+    for where, vtype in named:
+        if vtype not in known:
+            custom = sorted(t for t in known if not t.startswith("DEFAULT_"))
+            raise SiteError(
+                f"{where}: vType {vtype!r} is not loaded in the simulation (loaded: {', '.join(custom) or 'none'}); "
+                "name the vTypes of your route files"
+            )
+    overlap = set(av_types) & {t for s in sites for t in s.ramp_types}
+    if overlap:
+        raise SiteError(f"vType(s) {', '.join(sorted(overlap))} are named both as AV types and as ramp types")
+
+
+def check_options(session: Session) -> None:
+    """SUMO options the controller needs: ballistic steps (an error); no teleports (a warning:
+    a teleport of a controlled vehicle stops the run)."""
+    if session.option("step-method.ballistic").lower() not in ("true", "1"):
+        raise SiteError("SUMO runs with Euler steps: start it with --step-method.ballistic true (docs/PLUGIN.md)")
+    try:
+        teleport = float(session.option("time-to-teleport"))
+    except ValueError:
+        teleport = 0.0
+    if teleport >= 0:
+        warnings.warn(
+            f"SUMO teleports vehicles stuck for {teleport:g} s (--time-to-teleport): a queued ramp vehicle would be "
+            "teleported onto the AV lane and the controller would stop with an error; start SUMO with "
+            "--time-to-teleport -1",
+            SiteWarning,
+            stacklevel=3,
+        )

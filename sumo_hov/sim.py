@@ -142,6 +142,7 @@ class Session:
         self._get_time = pick("simulation_getTime", api.simulation.getTime)
         self._get_departed = pick("simulation_getDepartedIDList", api.simulation.getDepartedIDList)
         self._get_arrived = pick("simulation_getArrivedIDList", api.simulation.getArrivedIDList)
+        self._get_teleports = pick("simulation_getStartingTeleportIDList", api.simulation.getStartingTeleportIDList)
         self._by_subscription = self.backend != "libsumo"
         self._results = None
 
@@ -179,6 +180,45 @@ class Session:
         vehicle.setLaneChangeMode(vid, 0)
         if self.backend != "libsumo":
             vehicle.subscribe(vid, (self._tc.VAR_LANEPOSITION, self._tc.VAR_SPEED))
+
+    def modes(self, vid: str) -> tuple[int, int]:
+        """(speed mode, lane-change mode) of a vehicle, to give back when handing it back."""
+        vehicle = self._api.vehicle
+        return vehicle.getSpeedMode(vid), vehicle.getLaneChangeMode(vid)
+
+    def hand_back(self, vid: str, speed_mode: int, lane_change_mode: int) -> None:
+        """Give a vehicle back to SUMO: its own speed checks, lane changes and car-following."""
+        vehicle = self._api.vehicle
+        vehicle.setSpeedMode(vid, speed_mode)
+        vehicle.setLaneChangeMode(vid, lane_change_mode)
+        vehicle.setSpeed(vid, -1.0)
+        if self.backend != "libsumo":
+            vehicle.unsubscribe(vid)
+
+    def acceleration(self, vid: str) -> float:
+        """SUMO's acceleration of a vehicle over the last step [m/s^2]."""
+        return self._api.vehicle.getAcceleration(vid)
+
+    def route_ahead(self, vid: str) -> tuple[str, ...]:
+        """The edges of a vehicle's route from the one it is on."""
+        vehicle = self._api.vehicle
+        return tuple(vehicle.getRoute(vid))[max(0, vehicle.getRouteIndex(vid)) :]
+
+    def starting_teleports(self) -> tuple[str, ...]:
+        """Vehicles SUMO started to teleport in the last step."""
+        return tuple(self._get_teleports())
+
+    def pending(self) -> tuple[str, ...]:
+        """Vehicles whose departure time has come but SUMO could not insert yet."""
+        return tuple(self._api.simulation.getPendingVehicles())
+
+    def option(self, name: str) -> str:
+        """The value of one of SUMO's options, as SUMO prints it."""
+        return str(self._api.simulation.getOption(name))
+
+    def vehicle_types(self) -> tuple[str, ...]:
+        """The vTypes the simulation has loaded."""
+        return tuple(self._api.vehicletype.getIDList())
 
     def refresh(self) -> None:
         """Start the reads of a new step (TraCI: the subscription results are fetched anew)."""

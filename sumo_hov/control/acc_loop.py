@@ -36,8 +36,18 @@ def _sum(values: list[float]) -> float:
 class AccLoop:
     """One step of the ACC law over a :class:`LineUp`, measuring into a :class:`LaneStats`."""
 
-    def __init__(self, p: ModelParams, timing: StepTiming, set_speed: Callable[[str, float], None], skip: bool):
+    def __init__(
+        self, p: ModelParams, timing: StepTiming, set_speed: Callable[[str, float], None], skip: bool,
+        acceleration: Callable[[str], float] | None = None,
+    ):  # fmt: skip
         self.p, self.timing, self._set_speed, self.skip = p, timing, set_speed, skip
+        self.released: set[str] = set()
+        """AVs handed back to SUMO but still on the AV lane: measured, never commanded, and
+        always active (their followers' Eq. 1 reads their acceleration from SUMO)."""
+        self._acceleration = acceleration
+        self.site_sq: dict[int, list[float]] = {}
+        """Site index -> [integral of theta(a) a^2, of theta(-a) a^2] of the accelerations that
+        site's merges caused (-1: caused by none)."""
         self.stats = LaneStats()
         self.updates = 0
         """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
@@ -64,9 +74,9 @@ class AccLoop:
         d_max, a_max, v_max, length, d_prime = p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime
         dt, decay, gain, mid_lag = self.timing.dt, self.timing.decay, self.timing.gain, self.timing.mid_lag
         v_lo, v_hi = -_TOL, v_max + _TOL
-        stats, set_speed = self.stats, self._set_speed
+        stats, set_speed, released = self.stats, self._set_speed, self.released
         xs, vs = view.read(sorted({*todo, *(i + 1 for i in todo if i + 1 < n)}))
-        acc = []
+        acc, causes = [], []
         for i in todo:
             vid = ids[i]
             st = state[vid]
@@ -74,13 +84,17 @@ class AccLoop:
             # measure (Eqs. 6-7 and the safety checks)
             if st.v_seen is not None and v != st.v_seen:
                 acc.append((v - st.v_seen) / dt)
+                causes.append(st.cause)
             st.v_seen = v
             if v < v_lo or v > v_hi:
                 stats.speed_violations += 1
             # command: Eq. (1) at the middle of the step, held over it
             if i + 1 < n:
                 x_lead = xs[i + 1]
-                a_des = held_demand(x_lead, vs[i + 1], state[ids[i + 1]].a, x, v, a, dt, mid_lag, p)
+                lead = state[ids[i + 1]]
+                a_des = held_demand(x_lead, vs[i + 1], lead.a, x, v, a, dt, mid_lag, p)
+                if st.cause < 0:
+                    st.cause = lead.cause  # a disturbance travels upstream with its site
                 gap = (x_lead - x) - length
                 if gap < stats.min_gap:
                     stats.min_gap = gap
@@ -88,6 +102,10 @@ class AccLoop:
                     stats.negative_gaps += 1
             else:
                 a_des = np.inf  # free road
+            if released and vid in released:  # SUMO drives it: no command, its own acceleration
+                st.a, st.v_set = self._acceleration(vid), np.nan
+                active.add(vid)
+                continue
             a_des = min(max(a_des, -d_max), a_max)  # Eq. (3a)
             if overrides and i in overrides:
                 a_des = min(a_des, overrides[i])
@@ -100,11 +118,22 @@ class AccLoop:
                 st.v_set = v_new
             if v == v_max and v_new == v_max and a == 0.0 and a_new == 0.0 and a_des >= -SETTLE_DEMAND:
                 active.discard(vid)  # a no-op, and stays one while its leader is settled
+                st.cause = -1
             else:
                 active.add(vid)
         self.updates += len(todo)
         if acc:
             self._add_accelerations(acc)
+            self._attribute(acc, causes)
+
+    def _attribute(self, acc: list[float], causes: list[int]) -> None:
+        """The integrands of Eqs. (6)-(7) by the site that caused them (-1: none)."""
+        sums, dt = self.site_sq, self.timing.dt
+        for a, cause in zip(acc, causes, strict=True):
+            pair = sums.get(cause)
+            if pair is None:
+                pair = sums[cause] = [0.0, 0.0]
+            pair[0 if a > 0 else 1] += a * a * dt
 
     def _add_accelerations(self, acc: list[float]) -> None:
         """Eqs. (6)-(7) integrands of one step, and the largest deceleration."""

@@ -43,6 +43,10 @@ class RampQueue:
         """A vehicle left the network: it no longer queues here."""
         self._waiting = [(v, t) for v, t in self._waiting if v != vid]
 
+    def waiting_ids(self) -> list[str]:
+        """Demand mode: the vehicles on their way to x_g or queued there, in order."""
+        return [vid for vid, _ in self._waiting]
+
     def length(self, t: float) -> int:
         """Vehicles that have arrived at the ramp and are not yet placed at x_g."""
         if not self.managed:

@@ -36,8 +36,13 @@ class VehicleState:
     """Speed SUMO reported when the vehicle was last read [m/s] (None: not read yet; the
     integrals of Eqs. 6-7 start at the second reading)."""
 
+    cause: int = -1
+    """Index of the site whose merge disturbs this vehicle (-1: none; docs/PLUGIN.md,
+    *Per-site results*): set by that site's merge, Eq. (13)/(16) or Appendix A braking,
+    inherited from a disturbed leader, cleared when the vehicle settles."""
+
     def copy(self) -> VehicleState:
-        return VehicleState(self.a, self.v_set, self.v_seen)
+        return VehicleState(self.a, self.v_set, self.v_seen, self.cause)
 
 
 @dataclass(frozen=True)
@@ -105,6 +110,13 @@ class SiteStats:
     queue_samples: int = 0
     queue_sum: float = 0.0
     queue_max: int = 0
+    releases: int = 0
+    spill_samples: int = 0
+    """Decision ticks at which the queue reached back to the ramp's first lane (demand mode)."""
+    pending_max: int = 0
+    """Most of this ramp's vehicles waiting at once to be inserted by SUMO (demand mode)."""
+    pending: int = 0
+    """This ramp's vehicles waiting to be inserted at the last tick (demand mode)."""
 
 
 def event(t: float, site: str, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> dict:

@@ -50,6 +50,10 @@ class SiteLogic:
         arrivals: np.ndarray | None = None,
     ):
         self.site, self.p, self.timing, self.refill = site, p, timing, refill
+        self.first_ramp_lane = min(site.ramp_lanes, key=site.ramp_lanes.__getitem__)
+        """The ramp's most upstream lane (a queue reaching back there spills over)."""
+        self.index = -1
+        """This site's position in the controller's list (what AV-lane vehicles it disturbs carry)."""
         self._reader = reader
         self._ramp = ramp_states  # shared with the controller: the ramp vehicles' states
         self._events = events
@@ -123,6 +127,7 @@ class SiteLogic:
             return
         b_id, a_id = pair
         att.phase, att.release_at = Phase.APPROACH, t
+        self.stats.releases += 1
         self.stats.waits.append(t - att.head_at)
         self.stats.queue_times.append(t - att.queued_at)
         if not self.queue.managed:
@@ -148,6 +153,7 @@ class SiteLogic:
         if d.merge and self.m_lane in site.accel_lanes:  # not while on a junction's internal lane
             out.append(ChangeLane(att.vid, site.accel_lanes[self.m_lane], self.timing.dt))
             att.phase = Phase.MERGING
+            self._ramp[att.vid].cause = self.index
             if self.refill == "gate" and self.queue.managed:
                 # the next head is inserted by the step that carries out this lane change,
                 # so it stands at x_g at the step m is seen on the AV lane (decision 10)
