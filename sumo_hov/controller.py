@@ -19,6 +19,8 @@ to the :class:`sumo_hov.sim.Session` (docs/ARCHITECTURE.md).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sumo_hov.config import ModelParams
@@ -56,10 +58,10 @@ class _AvPath:
             self._end[lane.rpartition("_")[0]] = s + session.api.lane.getLength(lane)
         self._links: dict[str, frozenset[str]] = {}
 
-    def leave_point(self, route: tuple[str, ...], distance: float) -> float | None:
-        """s at which an AV on the AV lane with the route ``route`` ahead must be handed back:
-        ``distance`` before the end of the last AV-lane lane it can drive on; None if it can
-        stay on the AV lane to its destination or to the AV lane's end."""
+    def leave_point(self, route: tuple[str, ...]) -> float | None:
+        """s of the end of the last AV-lane lane an AV with the route ``route`` ahead can
+        drive on before it must have left the AV lane; None if it can stay on the AV lane to
+        its destination or to the AV lane's end."""
         for k, edge in enumerate(route):
             if edge not in self.lane_of:
                 continue
@@ -68,7 +70,7 @@ class _AvPath:
                 continue
             if edge not in self.next_edge and nxt in self._links_of(self.lane_of[edge]):
                 return None  # drives on from the AV lane's end
-            return self._end[edge] - distance
+            return self._end[edge]
         return None
 
     def _links_of(self, lane: str) -> frozenset[str]:
@@ -98,7 +100,8 @@ class HovController:
         ramp_arrivals: dict[str, np.ndarray] | None = None,
         skip_settled: bool = True,
         refill: str = "gate",
-        handback_distance: float = 300.0,
+        handback_distance: float = 1000.0,
+        leave_decel: float = 4.5,
     ):
         if not sites:
             raise ValueError("at least one merge site is needed")
@@ -119,6 +122,7 @@ class HovController:
         getters = session.getters()  # the adapter's cheapest per-step calls
         self._view_getters, self._set_speed = getters, getters[2]
         self.acc = AccLoop(params, self.timing, self._set_speed, skip_settled, session.acceleration)
+        self.acc.side_lane = lambda vid: session.side_lane(vid, self._leave_lane.get(vid, 0))
         # the line-up changes only by departures, arrivals, merges, and vehicles driving on
         # from lanes outside the AV lane: when none of these happened, the per-lane counts
         # tell all (vehicles keep their order along the lanes)
@@ -143,16 +147,31 @@ class HovController:
         # AVs that join and leave (docs/PLUGIN.md): only vehicles on the AV lane are driven;
         # an AV whose route leaves the AV lane is handed back to SUMO before it must leave
         self.handback_distance = handback_distance
+        self.leave_decel = leave_decel
+        """Deceleration [m/s^2] SUMO assumes of a leaving AV when it checks the gaps of its lane
+        change (SUMO's passenger-car default; the vType's decel, often d_max, blocks most changes)."""
+        # Eq. (1) from equilibrium spacing h v_max + D behind a leader slower by dv starts braking
+        # when the spacing has shrunk by (h k / alpha) dv, then brakes at d_max after the lag tau:
+        # it stops short while dv^2 / (2 d_max) + tau dv < h v_max + (h k / alpha) dv
+        c = params.tau - params.h * params.k / params.alpha
+        dv = params.d_max * (-c + math.sqrt(c * c + 2.0 * params.h * params.v_max / params.d_max))
+        self._leave_dv = 0.75 * dv
+        """Three quarters of the largest speed difference to a slower leader that Eq. (1)
+        absorbs from equilibrium spacing (10.3 m/s for Table 1)."""
         self._path = _AvPath(session, self._av_lanes, self._av_offsets)
         self._departed_types: dict[str, str] = {}  # this step's departures
         self._arrived: frozenset[str] = _NONE
-        self._modes: dict[str, tuple[int, int]] = {}  # SUMO's modes of each driven AV, to give back
-        self._leaving: dict[str, float] = {}  # AV -> s at which it is handed back
+        self._modes: dict[str, tuple] = {}  # SUMO's modes (and decel, once changed) of each driven AV, to give back
+        self._leaving: dict[str, float] = {}  # AV -> s of the end of the last AV-lane lane it may use
+        self._leave_end: dict[str, float] = {}  # the same for AVs asked to change lanes
+        self._leave_lane: dict[str, int] = {}  # those AVs -> the side they change to (+1 left, -1 right)
         self._pending_site: dict[str, int] = {}  # vehicles SUMO could not insert yet -> their site (-1: none)
         self.joined = 0
         """AVs taken over on the AV lane that neither departed there nor merged at a site."""
         self.handed_back = 0
-        """AVs given back to SUMO (their route leaves the AV lane, or they drove off its end)."""
+        """AVs given back to SUMO alive (they changed off the AV lane, or drove off its end)."""
+        self.leavers = 0
+        """AVs whose route leaves the AV lane, given SUMO's lane changing back to leave it."""
 
     # --- the pipeline --------------------------------------------------------------------
     def step(self) -> None:
@@ -238,9 +257,11 @@ class HovController:
             or entered != self._entered
             or sum(counts) != len(lineup.ids)
             or self._merging()
-            or self.acc.released
+            or self.acc.leaving
         ):
             ids, counts = session.lane_vehicles(lanes)
+            if ids != lineup.ids and (self.acc.leaving or self._may_join(ids)):
+                ids, counts = session.lane_vehicles_in_order(lanes)
         else:
             ids = lineup.ids
         self._entered = entered
@@ -249,13 +270,20 @@ class HovController:
             lineup.realign(ids, self._ramp_state)
         active = (set(lineup.active) if lineup.active else _NONE) if self._skip_settled else None
         view = LaneView(lineup.ids, lineup.index, counts, self._av_offsets, self._view_getters, self.p.v_max, active)
-        if self._leaving:
+        if self._leaving or self.acc.leaving:
             self._hand_back_leaving(view)
+        if self.acc.leaving:
+            self._check_leavers(view)
         for site in self.sites:
             site.read_m()
             if site.m is not None:  # its speed, for Eqs. (6)-(7) once it is on the AV lane
                 self._ramp_state[site.attempt.vid].v_seen = site.m[1]
         return view
+
+    def _may_join(self, ids: tuple[str, ...]) -> bool:
+        """Whether a vehicle new to the AV lane came neither by departure nor by a merge."""
+        state, departed, ramp = self.lineup.state, self._departed_types, self._ramp_state
+        return any(vid not in state and vid not in departed and vid not in ramp for vid in ids)
 
     def _admit(self, ids: tuple[str, ...]) -> None:
         """Take over the vehicles new to the AV lane, give back those that left it alive."""
@@ -263,11 +291,15 @@ class HovController:
         present = set(ids)
         for vid in [vid for vid in state if vid not in present]:
             self._leaving.pop(vid, None)
+            self.acc.leaving.pop(vid, None)
+            self._leave_end.pop(vid, None)
+            self._leave_lane.pop(vid, None)
             modes = self._modes.pop(vid, None)
-            if vid in self.acc.released:
-                self.acc.released.discard(vid)  # handed back already; SUMO moved it off
-            elif vid not in self._arrived and modes is not None:
-                session.hand_back(vid, *modes)  # drove off the AV lane's end: SUMO drives it on
+            if vid not in self._arrived and modes is not None:
+                if len(modes) > 2:  # left for its route: no speed-gain changes back onto the AV lane
+                    speed_mode, lc_mode, decel = modes
+                    modes = (speed_mode, lc_mode & ~0b11_0000, decel)
+                session.hand_back(vid, *modes)  # changed off, or drove off the AV lane's end
                 self.handed_back += 1
         for vid in ids:
             if vid in state:
@@ -291,21 +323,46 @@ class HovController:
             self._modes[vid] = session.modes(vid) if merged is None else (31, 1621)
             if merged is None:
                 session.take_control(vid)
-            leave_at = self._path.leave_point(session.route_ahead(vid), self.handback_distance)
+            leave_at = self._path.leave_point(session.route_ahead(vid))
             if leave_at is not None:
                 self._leaving[vid] = leave_at
 
     def _hand_back_leaving(self, view: LaneView) -> None:
-        """Hand back to SUMO every AV that reached the point where its route leaves the AV lane."""
+        """Start the leave of every AV within ``handback_distance`` of the end of the last
+        AV-lane lane its route can use: it asks SUMO for the lane change at every tick, and
+        the controller keeps its speed until it has left the AV lane (then SUMO drives it)."""
         index = view.index
-        for vid, s in list(self._leaving.items()):
+        for vid, s_end in list(self._leaving.items()):
             i = index.get(vid)
-            if i is not None and view.x(i) >= s:
+            if i is not None and view.x(i) >= s_end - self.handback_distance:
                 del self._leaving[vid]
-                self.session.hand_back(vid, *self._modes.pop(vid))
-                self.acc.released.add(vid)
+                self.acc.leaving[vid] = self.p.v_max - self._leave_dv
+                self._leave_end[vid] = s_end
+                self._leave_lane[vid], decel = self.session.exit_side(vid, self.leave_decel)
+                self._modes[vid] = (*self._modes[vid][:2], decel)
                 self.lineup.active.add(vid)
-                self.handed_back += 1
+                self.leavers += 1
+        if self.acc.leaving and round(self.session.time() / self.dt) % self._every == 0:
+            for vid, side in self._leave_lane.items():  # asked again every tick: SUMO changes when it is safe
+                self.session.request_lane_change(vid, side, self.timing.dt * self._every)
+
+    def _check_leavers(self, view: LaneView) -> None:
+        """A leaving AV still on the AV lane where it would have to brake harder than d_max / 2
+        to stop D before the end of its last lane stops the run: SUMO found no gap for it, and
+        stopping it on the AV lane would endanger the AVs behind it (docs/PLUGIN.md)."""
+        index, p = view.index, self.p
+        b = p.d_max
+        for vid in self.acc.leaving:
+            i = index.get(vid)
+            if i is None:
+                continue
+            v, s_end = view.v(i), self._leave_end[vid]
+            if view.x(i) + v * p.tau + v * v / (2.0 * b) + p.D > s_end:
+                raise ControlError(
+                    f"AV {vid!r} must leave the AV lane before s = {s_end:.0f} m, but SUMO found no gap to "
+                    f"change lanes in the last {self.handback_distance:.0f} m; stopping it on the AV lane would "
+                    "endanger the AVs behind it: give it more room (handback_distance) or less traffic beside"
+                )
 
     def _intrusion(self, vid: str, vtype: str) -> str:
         ramp = sorted({t for logic in self.sites for t in logic.site.ramp_types})

@@ -40,7 +40,7 @@ def attach(
     av_types: Sequence[str] = ("av",),
     decision_interval: float = 0.1,
     backend: str | None = None,
-    handback_distance: float = 300.0,
+    handback_distance: float = 1000.0,
 ) -> HovController:
     """A controller for a running simulation.
 

@@ -186,14 +186,50 @@ class Session:
         vehicle = self._api.vehicle
         return vehicle.getSpeedMode(vid), vehicle.getLaneChangeMode(vid)
 
-    def hand_back(self, vid: str, speed_mode: int, lane_change_mode: int) -> None:
-        """Give a vehicle back to SUMO: its own speed checks, lane changes and car-following."""
+    def hand_back(self, vid: str, speed_mode: int, lane_change_mode: int, decel: float | None = None) -> None:
+        """Give a vehicle back to SUMO: its own speed checks, lane changes and car-following
+        (with ``decel``, SUMO's comfortable deceleration of this vehicle, if given)."""
         vehicle = self._api.vehicle
+        if decel is not None:
+            vehicle.setDecel(vid, decel)
         vehicle.setSpeedMode(vid, speed_mode)
         vehicle.setLaneChangeMode(vid, lane_change_mode)
         vehicle.setSpeed(vid, -1.0)
         if self.backend != "libsumo":
             vehicle.unsubscribe(vid)
+
+    def exit_side(self, vid: str, decel: float) -> tuple[int, float]:
+        """Prepare a vehicle to change off its lane for its route: the side (+1 left, -1 right,
+        0 none) by SUMO's best lanes, and its deceleration before ``decel`` was set for SUMO's
+        gap checks. Lane changes are then the controller's requests only, which SUMO carries
+        out where the gaps to the other vehicles are safe for a vehicle braking at ``decel``."""
+        vehicle = self._api.vehicle
+        lane = vehicle.getLaneID(vid)
+        offset = next((best[3] for best in vehicle.getBestLanes(vid) if best[0] == lane), 0)
+        vehicle.setLaneChangeMode(vid, 0b10_0000_0000)  # TraCI requests only, respecting others' gaps
+        before = vehicle.getDecel(vid)
+        vehicle.setDecel(vid, decel)
+        return (offset > 0) - (offset < 0), before
+
+    def side_lane(self, vid: str, side: int) -> tuple[float, list[tuple[float, float]]]:
+        """The vehicles on the lane next to a vehicle's, on ``side``: (its own lane position,
+        [(lane position, speed) of each vehicle there]); positions on that lane, which lies
+        beside the vehicle's on the same edge (empty where there is no such lane)."""
+        lane = self._get_lane(vid)
+        pos = self._get_pos(vid)
+        edge, _, index = lane.rpartition("_")
+        if not side or edge.startswith(":"):
+            return pos, []
+        try:
+            ids = self._get_lane_ids(f"{edge}_{int(index) + side}")
+        except Exception:  # noqa: BLE001 - no such lane: libsumo and TraCI raise different types
+            return pos, []
+        return pos, [(self._get_pos(other), self._get_speed(other)) for other in ids]
+
+    def request_lane_change(self, vid: str, side: int, duration: float) -> None:
+        """Ask SUMO to move a vehicle one lane to ``side`` when it is safe, within ``duration``."""
+        if side:
+            self._api.vehicle.changeLaneRelative(vid, side, duration)
 
     def acceleration(self, vid: str) -> float:
         """SUMO's acceleration of a vehicle over the last step [m/s^2]."""
@@ -228,6 +264,12 @@ class Session:
         """Every vehicle on ``lanes``, lane by lane from upstream (each lane's from its start),
         and how many are on each lane."""
         per_lane = [tuple(ids) for ids in map(self._get_lane_ids, lanes)]
+        return sum(per_lane, ()), [len(ids) for ids in per_lane]
+
+    def lane_vehicles_in_order(self, lanes: tuple[str, ...]) -> tuple[tuple[str, ...], list[int]]:
+        """As :meth:`lane_vehicles`, each lane's vehicles sorted by lane position: SUMO lists a
+        vehicle that changed onto a lane in the last step out of order."""
+        per_lane = [tuple(sorted(ids, key=self._get_pos)) for ids in map(self._get_lane_ids, lanes)]
         return sum(per_lane, ()), [len(ids) for ids in per_lane]
 
     def lane_counts(self, lanes: tuple[str, ...]) -> list[int]:

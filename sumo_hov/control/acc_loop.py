@@ -8,6 +8,7 @@ Eqs. (2)-(3b) (``acc.vehicle_step``), and a speed command where the speed change
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -18,6 +19,39 @@ from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.records import LaneStats, StepTiming
 
 _TOL = 1e-9
+LEAVE_DRIFT = 3.0
+"""[m/s] Largest speed of a leaving AV relative to the gap it lines up with."""
+LEAVE_HEADWAY = 1.5
+"""[s] Time gap a leaving AV wants on each side in the lane it changes to (SUMO checks its own safe gaps besides)."""
+
+
+def gap_speed(pos: float, v: float, others: list[tuple[float, float]], length: float, v_max: float) -> float:
+    """The speed that lines a vehicle up with the nearest gap long enough to change into, in
+    the lane beside: its front at ``pos``; ``others`` the (front position, speed) of the
+    vehicles there. A gap fits where the vehicle's front can be LEAVE_HEADWAY x v behind the
+    gap's leader's back and its back as far ahead of the follower's front. The result is the
+    gap's speed (the slower of its two vehicles) plus a proportional pull towards the nearest
+    place in it, at most LEAVE_DRIFT either way; v_max where the lane beside is empty."""
+    if not others:
+        return v_max
+    cars = sorted(others)
+    ends = [(-math.inf, v_max), *cars, (math.inf, v_max)]
+    best = None
+    for (x_f, v_f), (x_l, v_l) in zip(ends, ends[1:], strict=False):
+        lo = x_f + LEAVE_HEADWAY * v + length
+        hi = x_l - length - LEAVE_HEADWAY * v
+        if lo > hi:
+            continue
+        offset = min(max(pos, lo), hi) - pos
+        speed = min(v_f if math.isfinite(x_f) else v_max, v_l if math.isfinite(x_l) else v_max)
+        if best is None or abs(offset) < abs(best[0]):
+            best = (offset, speed)
+    if best is None:
+        return min(speed for _, speed in cars)  # no gap: fall in with the traffic beside
+    offset, speed = best
+    return speed + max(-LEAVE_DRIFT, min(LEAVE_DRIFT, 0.2 * offset))
+
+
 SETTLE_DEMAND = 1e-8
 """[m/s^2] Largest negative demand of a vehicle that may settle: far above the noise of
 SUMO's positions (~1e-13 m x alpha/h), far below the ~1e-7 at which a demand could move
@@ -41,9 +75,13 @@ class AccLoop:
         acceleration: Callable[[str], float] | None = None,
     ):  # fmt: skip
         self.p, self.timing, self._set_speed, self.skip = p, timing, set_speed, skip
-        self.released: set[str] = set()
-        """AVs handed back to SUMO but still on the AV lane: measured, never commanded, and
-        always active (their followers' Eq. 1 reads their acceleration from SUMO)."""
+        self.leaving: dict[str, float] = {}
+        """AVs that must leave the AV lane (their route leaves it) -> the lowest speed they may
+        slow to: the controller asks SUMO to change their lane (SUMO does it where the gaps are
+        safe) and keeps their speed (:meth:`_leave_demand`); docs/PLUGIN.md, *AVs that join
+        and leave*."""
+        self.side_lane: Callable[[str], tuple[float, list[tuple[float, float]]]] | None = None
+        """vehicle -> (its lane position, [(lane position, speed)] on the lane it must change to)."""
         self._acceleration = acceleration
         self.site_sq: dict[int, list[float]] = {}
         """Site index -> [integral of theta(a) a^2, of theta(-a) a^2] of the accelerations that
@@ -74,7 +112,7 @@ class AccLoop:
         d_max, a_max, v_max, length, d_prime = p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime
         dt, decay, gain, mid_lag = self.timing.dt, self.timing.decay, self.timing.gain, self.timing.mid_lag
         v_lo, v_hi = -_TOL, v_max + _TOL
-        stats, set_speed, released = self.stats, self._set_speed, self.released
+        stats, set_speed, leaving = self.stats, self._set_speed, self.leaving
         xs, vs = view.read(sorted({*todo, *(i + 1 for i in todo if i + 1 < n)}))
         acc, causes = [], []
         for i in todo:
@@ -102,11 +140,9 @@ class AccLoop:
                     stats.negative_gaps += 1
             else:
                 a_des = np.inf  # free road
-            if released and vid in released:  # SUMO drives it: no command, its own acceleration
-                st.a, st.v_set = self._acceleration(vid), np.nan
-                active.add(vid)
-                continue
             a_des = min(max(a_des, -d_max), a_max)  # Eq. (3a)
+            if leaving and vid in leaving:
+                a_des = min(a_des, self._leave_demand(vid, v))
             if overrides and i in overrides:
                 a_des = min(a_des, overrides[i])
             if braking and i in braking:
@@ -116,7 +152,14 @@ class AccLoop:
             if v_new != st.v_set:
                 set_speed(vid, v_new)
                 st.v_set = v_new
-            if v == v_max and v_new == v_max and a == 0.0 and a_new == 0.0 and a_des >= -SETTLE_DEMAND:
+            if (
+                v == v_max
+                and v_new == v_max
+                and a == 0.0
+                and a_new == 0.0
+                and a_des >= -SETTLE_DEMAND
+                and not (leaving and vid in leaving)
+            ):
                 active.discard(vid)  # a no-op, and stays one while its leader is settled
                 st.cause = -1
             else:
@@ -125,6 +168,15 @@ class AccLoop:
         if acc:
             self._add_accelerations(acc)
             self._attribute(acc, causes)
+
+    def _leave_demand(self, vid: str, v: float) -> float:
+        """The cap on a leaving AV's demand: Eq. (12)'s law towards the speed that lines it up
+        with the nearest gap on the lane it must change to (:func:`gap_speed`), not below its
+        floor, braking at most d_max / 2."""
+        p = self.p
+        pos, others = self.side_lane(vid)
+        v_t = max(self.leaving[vid], min(p.v_max, gap_speed(pos, v, others, p.vehicle_length, p.v_max)))
+        return max(p.k * (v_t - v), -0.5 * p.d_max)
 
     def _attribute(self, acc: list[float], causes: list[int]) -> None:
         """The integrands of Eqs. (6)-(7) by the site that caused them (-1: none)."""
