@@ -85,6 +85,9 @@ class SumolibQueries(NetworkQueries):
     def lane_edge(self, lane: str) -> str:
         return self.net.getLane(lane).getEdge().getID()
 
+    def lane_max_speed(self, lane: str) -> float:
+        return float(self.net.getLane(lane).getSpeed())
+
     def internal_lanes(self, lane: str, target: str) -> list[str] | None:
         source = self.lane(lane)
         if source is None:

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 from sumo_hov.config import ModelParams
 from sumo_hov.controller import ControlError, HovController
-from sumo_hov.merge import open_lane_releases
+from sumo_hov.merge import open_lane_releases, predict_arrival
 from sumo_hov.sim import Session
 from sumo_hov.site import MergeSite, SiteError, SiteSpec, resolve_sites
 
@@ -72,15 +72,16 @@ def attach(
     check_types(session.vehicle_types(), av_types, sites)
     check_options(session)
     for site in resolved:
-        if not open_lane_releases(-site.s0, site.hold_x, params):
+        if not open_lane_releases(site.upstream_end, site.hold_x, params):
             warnings.warn(
-                f"site {site.name!r}: the AV lane starts only {site.s0:.0f} m before x = 0; an AV unseen there could "
-                "reach the merge region before a ramp vehicle released now, so none is released onto an empty lane "
+                f"site {site.name!r}: the AV lane starts only {-site.upstream_end:.0f} m before x = 0; an AV unseen "
+                "there could reach the merge region before a ramp vehicle released now, so none is released onto an "
+                "empty lane "
                 "(docs/MODEL.md, decision 21): list AV lanes further upstream",
                 SiteWarning,
                 stacklevel=2,
             )
-    return HovController(
+    ctrl = HovController(
         session,
         resolved,
         params,
@@ -89,6 +90,21 @@ def attach(
         av_types=tuple(av_types) + ramp_types,
         handback_distance=handback_distance,
     )
+    for logic in ctrl.sites:
+        if logic.limits is not None:
+            site = logic.site
+            t_free, v_free = predict_arrival(site.hold_x, params, None)
+            t_lim, v_lim = predict_arrival(site.hold_x, params, logic.limits)
+            slowest = min(site.speed_limits, key=lambda piece: piece[2])
+            warnings.warn(
+                f"site {site.name!r}: the ramp's speed limits (lowest {slowest[2]:.1f} m/s at x = {slowest[0]:.0f} m) "
+                f"bind: m reaches x = 0 at {v_lim:.1f} m/s, {t_lim:.1f} s after release (on a straight ramp "
+                f"{v_free:.1f} m/s after {t_free:.1f} s); the release rule predicts with the limited profile "
+                "(docs/MODEL.md, decision 20)",
+                SiteWarning,
+                stacklevel=2,
+            )
+    return ctrl
 
 
 class SiteWarning(UserWarning):

@@ -70,6 +70,10 @@ class NetworkQueries:
     def lane_edge(self, lane: str) -> str:
         return self.api.lane.getEdgeID(lane)
 
+    def lane_max_speed(self, lane: str) -> float:
+        """Speed limit of a lane [m/s]."""
+        return float(self.api.lane.getMaxSpeed(lane))
+
     def internal_lanes(self, lane: str, target: str) -> list[str] | None:
         """Junction internal lanes from ``lane`` to ``target`` (empty without internal links;
         None if ``lane`` has no connection to ``target``)."""

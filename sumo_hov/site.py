@@ -50,6 +50,9 @@ class MergeSite:
     """Route of the vehicles a managed queue places at x_g (required for a managed queue)."""
     ramp_types: tuple[str, ...] = ()
     """vTypes of this site's ramp vehicles (the first is used for a managed queue)."""
+    speed_limits: tuple[tuple[float, float, float], ...] = ()
+    """(x_start, x_end, limit) of every lane of ``ramp_lanes`` (decision 20); empty: no limit
+    below v_max (the generated network's lanes allow 70 m/s)."""
 
     def __post_init__(self) -> None:
         for name in ("av_lanes", "ramp_lanes", "accel_lanes"):
@@ -60,6 +63,11 @@ class MergeSite:
     @property
     def ramp_type(self) -> str:
         return self.ramp_types[0]
+
+    @property
+    def upstream_end(self) -> float:
+        """x of the upstream end of the AV lane (where the open lane's virtual b stands, < 0)."""
+        return min(self.av_lanes.values()) - self.s0
 
     @property
     def hold_pos(self) -> float:
@@ -182,10 +190,14 @@ def resolve_site(api, spec: SiteSpec, av_offsets: Mapping[str, float]) -> MergeS
     hold_x = ramp_x[hold_lane] + hold_pos
     if not 0.0 <= hold_pos <= net.length(hold_lane, name) or hold_x >= 0.0:
         raise SiteError(f"site {name!r}: hold point {hold_pos} m on {hold_lane!r} is outside the ramp")
+    limits = tuple(
+        (x0, x0 + net.length(lane, name), net.q.lane_max_speed(lane))
+        for lane, x0 in sorted(ramp_x.items(), key=lambda kv: kv[1])
+    )
     return MergeSite(
         name=name, av_lanes=av_offsets, s0=s0, ramp_lanes=ramp_x, accel_lanes=targets,
         merge_length=spec.merge_length, hold_x=hold_x, hold_lane=hold_lane, queue="demand",
-        ramp_route="", ramp_types=tuple(spec.ramp_types),
+        ramp_route="", ramp_types=tuple(spec.ramp_types), speed_limits=limits,
     )  # fmt: skip
 
 

@@ -19,7 +19,17 @@ from sumo_hov.control.commands import ChangeLane, Command, Remove, Resume, SetSp
 from sumo_hov.control.queue import RampQueue
 from sumo_hov.control.records import Attempt, Phase, SiteStats, StepTiming, VehicleState, event
 from sumo_hov.control.release import ReleaseScan
-from sumo_hov.merge import approach_step, expected_entry_speed, region_decision
+from sumo_hov.merge import (
+    Arrival,
+    SpeedLimits,
+    approach_step,
+    expected_entry_speed,
+    limited_approach_step,
+    limited_arrival,
+    limited_step,
+    ramp_limits_bind,
+    region_decision,
+)
 from sumo_hov.site import MergeSite
 
 _WAITING, _APPROACH = Phase.WAITING, Phase.APPROACH  # module constants: the per-step path avoids Enum lookups
@@ -60,7 +70,18 @@ class SiteLogic:
         self.stats = SiteStats()
         self.queue = RampQueue(site, arrivals, reader.stopped_at)
         self._managed = self.queue.managed
-        self.release = ReleaseScan(site.s0, site.hold_x, p, p.v_max * timing.dt * timing.every, edge=-site.s0)
+        self.limits: SpeedLimits | None = None
+        """The ramp's speed limits where they bind (decision 20), else None: the paper's ramp."""
+        arrival = None
+        if site.speed_limits:
+            limits = SpeedLimits(tuple(site.speed_limits), p.d_max)
+            if ramp_limits_bind(site.hold_x, site.merge_length, p, limits):
+                self.limits, arrival = limits, limited_arrival(site.hold_x, p, limits)
+        self.arrival = arrival if arrival is not None else Arrival.paper(site.hold_x, p)
+        """What the release rule predicts for m (T_m, v_m0 of Eqs. 10-11)."""
+        self.release = ReleaseScan(
+            site.s0, site.hold_x, p, p.v_max * timing.dt * timing.every, edge=site.upstream_end, arrival=arrival
+        )
         self.appendix_a = AppendixAWatch(site.s0, p, self._emit)
         self.attempt: Attempt | None = None
         self.next_attempt: Attempt | None = None
@@ -145,7 +166,7 @@ class SiteLogic:
         a_id = view.ids[j] if j < len(view.ids) else None
         b_id = view.ids[j - 1] if j > 0 else None
         x_a, v_a = (view.x(j) - s0, view.v(j)) if a_id else (np.inf, p.v_max)
-        x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (-s0, p.v_max)  # the open lane's b
+        x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (site.upstream_end, p.v_max)  # open lane's b
         d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._ramp[att.vid].a, site.merge_length, p)
         att.m_demand = d.m_demand
         if d.b_demand is not None and b_id is not None:
@@ -217,6 +238,13 @@ class SiteLogic:
             if not self._managed:
                 return None  # SUMO holds it at its stop
             target = 0.0  # hold at x_g
+        elif self.limits is not None:  # a ramp whose speed limits bind (decision 20)
+            x_m = self.m[0]
+            if att.phase is _APPROACH:
+                target, state.a = limited_approach_step(v_m, state.a, x_m, timing.dt, self._v_m0, p, self.limits)
+            else:
+                v_free, a_free = vehicle_step(v_m, state.a, att.m_demand, timing.dt, timing.decay, timing.gain, p.v_max)
+                target, state.a = limited_step(v_m, state.a, x_m, timing.dt, v_free, a_free, self.limits, p)
         elif att.phase is _APPROACH:  # Eq. (12) with the lag, integrated exactly
             target, state.a = approach_step(v_m, state.a, timing.dt, self._v_m0, p)
         else:  # the region rules' demand, held over the decision interval
