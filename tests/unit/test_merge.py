@@ -435,3 +435,61 @@ def test_appendix_a_watches_every_merge_or_only_those_eq_a1_calls_hard_or_none()
     # Eq. (A1): the largest deceleration is dv / T with T = 2 s: beyond d_max = 2 for dv > 4 m/s
     assert not appendix_a_watched(3.9, a1) and appendix_a_watched(4.1, a1)
     assert not appendix_a_watched(10.0, off)
+
+
+def _limited_run(limits, p=P, dt=0.1, x=X_G):
+    """The limited approach from rest at x_g with SUMO's ballistic positions: (x, v) per step."""
+    from sumo_hov.merge import limited_approach_step
+
+    v, a, out = 0.0, 0.0, []
+    v_m0 = expected_entry_speed(X_G, p)
+    while x < 0.0:
+        v_new, a = limited_approach_step(v, a, x, dt, v_m0, p, limits)
+        x, v = x + 0.5 * (v + v_new) * dt, v_new
+        out.append((x, v))
+    return out
+
+
+def test_the_envelope_is_the_current_limit_and_a_braking_curve_to_each_limit_ahead():
+    from sumo_hov.merge import SpeedLimits
+
+    lim = SpeedLimits(((-200.0, -30.0, 45.0), (-30.0, -25.0, 15.0), (-25.0, 500.0, 45.0)), 2.0)
+    assert lim.envelope(-27.0, 38.0) == 15.0
+    assert lim.envelope(-130.0, 38.0) == pytest.approx(math.sqrt(15.0**2 + 2 * 2.0 * 100.0))
+    assert lim.envelope(-400.0, 38.0) == 38.0 and lim.envelope(0.0, 38.0) == 38.0
+    assert lim.lowest(-200.0, 0.0) == 15.0 and lim.lowest(-24.0, 500.0) == 45.0
+
+
+@pytest.mark.parametrize("dt", [0.1, 0.05])
+def test_the_limited_approach_never_exceeds_a_lanes_limit_and_brakes_within_d_max(dt):
+    """A 15 m/s junction lane 30 m before x = 0: at no step end is m above the limit of the
+    lane its front is on, it never brakes harder than d_max, and it reaches x = 0."""
+    from sumo_hov.merge import SpeedLimits
+
+    pieces = ((-200.0, -30.0, 45.0), (-30.0, -25.0, 15.0), (-25.0, 500.0, 45.0))
+    lim = SpeedLimits(pieces, P.d_max)
+    run = _limited_run(lim, dt=dt)
+    limit_at = {x: min(limit for x0, x1, limit in pieces if x0 <= x < x1) for x, _ in run if x < 500.0}
+    assert all(v <= limit_at[x] + 1e-9 for x, v in run if x in limit_at)
+    speeds = [0.0] + [v for _, v in run]
+    # the envelope is met at the step ends: the braking between them is d_max to within 1%
+    assert max(a - b for a, b in zip(speeds, speeds[1:], strict=False)) <= 1.01 * P.d_max * dt
+    assert run[-1][0] >= 0.0
+
+
+def test_the_release_rule_predicts_the_limited_profile_and_is_the_papers_without_binding_limits():
+    from sumo_hov.merge import Arrival, SpeedLimits, limited_arrival, predict_arrival, ramp_limits_bind
+
+    free = SpeedLimits(((-200.0, 0.0, 45.0), (0.0, 500.0, 45.0)), P.d_max)
+    assert not ramp_limits_bind(X_G, L, P, free)
+    assert limited_arrival(X_G, P, free) == Arrival.paper(X_G, P)
+    slow = SpeedLimits(((-200.0, -30.0, 45.0), (-30.0, -25.0, 15.0), (-25.0, 500.0, 45.0)), P.d_max)
+    assert ramp_limits_bind(X_G, L, P, slow)
+    t_free, v_free = predict_arrival(X_G, P, None)
+    t_slow, v_slow = predict_arrival(X_G, P, slow)
+    assert t_slow > t_free + 0.5 and v_slow < v_free - 5.0
+    arr = limited_arrival(X_G, P, slow)
+    assert arr.t_m == pytest.approx(hold_time(X_G, P) + t_slow - t_free)
+    assert arr.v_m0 == pytest.approx(expected_entry_speed(X_G, P) - (v_free - v_slow))
+    # the step length of the prediction does not matter
+    assert predict_arrival(X_G, P, slow, dt=0.005)[0] == pytest.approx(t_slow, abs=0.02)
