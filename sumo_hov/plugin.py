@@ -100,11 +100,22 @@ def attach(
                 f"site {site.name!r}: the ramp's speed limits (lowest {slowest[2]:.1f} m/s at x = {slowest[0]:.0f} m) "
                 f"bind: m reaches x = 0 at {v_lim:.1f} m/s, {t_lim:.1f} s after release (on a straight ramp "
                 f"{v_free:.1f} m/s after {t_free:.1f} s); the release rule predicts with the limited profile "
-                "(docs/MODEL.md, decision 20)",
+                "(docs/MODEL.md, decision 20)"
+                + (
+                    f". Below {SAFE_ENTRY_SPEED:g} m/s the paper's rules collided on the test corridors (b brakes "
+                    "at d_max for many seconds behind so slow a merger): see docs/PLUGIN.md"
+                    if v_lim < SAFE_ENTRY_SPEED
+                    else ""
+                ),
                 SiteWarning,
                 stacklevel=2,
             )
     return ctrl
+
+
+SAFE_ENTRY_SPEED = 15.0
+"""[m/s] Lowest entry speed at which the paper's rules ran without collision on the test
+corridors (docs/PLUGIN.md, *Tested on purpose-built corridors*): a measured figure, not a bound."""
 
 
 class SiteWarning(UserWarning):
