@@ -67,7 +67,10 @@ def _arrival(hold_x: float, p: ModelParams, arrival: Arrival | None) -> Arrival:
     return arrival if arrival is not None else Arrival.paper(hold_x, p)
 
 
-def release_pair(x, v, hold_x: float, p: ModelParams, edge: float | None = None, arrival: Arrival | None = None):
+def release_pair(
+    x, v, hold_x: float, p: ModelParams, edge: float | None = None, arrival: Arrival | None = None,
+    open_ahead: bool | None = None,
+):  # fmt: skip
     """Eqs. (8)-(11): index ``i`` of the pair (b = i, a = i + 1) that allows release now.
 
     ``x`` and ``v`` describe the AV-lane vehicles sorted by increasing x; only the pairs
@@ -81,6 +84,8 @@ def release_pair(x, v, hold_x: float, p: ModelParams, edge: float | None = None,
     virtual a at x = +inf ahead of the last one if no vehicle has reached x = 0
     (i + 1 = len(x)). Pairs of real vehicles come first, so wherever the paper's rule
     releases, it releases the same pair. Without ``edge``: the paper's pairs only.
+    ``open_ahead`` (default: whether ``edge`` is given) says whether the virtual a is
+    considered, for a caller that passes a part of the line-up without its first vehicle.
     """
     n = len(x)
     n_b = 0
@@ -92,11 +97,13 @@ def release_pair(x, v, hold_x: float, p: ModelParams, edge: float | None = None,
     for i in range(n_real - 1, -1, -1):
         if pair_releases(x[i], v[i], x[i + 1], v[i + 1], t_m, p, arr.v_m0):
             return i
+    if open_ahead is None:
+        open_ahead = edge is not None
+    # no vehicle at or past x = 0: the last one has a virtual a
+    if open_ahead and n_b == n and n > 0 and pair_releases(x[n - 1], v[n - 1], math.inf, p.v_max, t_m, p, arr.v_m0):
+        return n - 1
     if edge is None:
         return None
-    # no vehicle at or past x = 0: the last one has a virtual a
-    if n_b == n and n > 0 and pair_releases(x[n - 1], v[n - 1], math.inf, p.v_max, t_m, p, arr.v_m0):
-        return n - 1
     x_a, v_a = (x[0], v[0]) if n else (math.inf, p.v_max)
     if pair_releases(edge, p.v_max, x_a, v_a, t_m, p, arr.v_m0):
         return -1
@@ -131,9 +138,17 @@ def open_lane_releases(edge: float, hold_x: float, p: ModelParams, arrival: Arri
     return pair_releases(edge, p.v_max, math.inf, p.v_max, arr.t_m, p, arr.v_m0)
 
 
+def release_window(v_max: float, p: ModelParams, arrival: Arrival) -> float:
+    """x* such that no pair whose a is upstream of it (x_a < x*) can release now, at any
+    speed up to ``v_max``: T_a < T_m (Eq. 10) needs x_a > -v_a T_m, and Eq. (11a)
+    x_a > -v_a (T_m - D/v_a - (h + T_v) v_m0 / v_a + T_v); both bounds only fall with v_a."""
+    t_m, v_m0, v = arrival.t_m, arrival.v_m0, v_max
+    return max(-v * t_m, -v * (t_m - p.D / v - (p.h + p.t_v) * v_m0 / v + p.t_v))
+
+
 def release_lookahead(
     x, v_max: float, hold_x: float, p: ModelParams, margin: float = 0.01, leave_out=(), edge: float | None = None,
-    arrival: Arrival | None = None,
+    arrival: Arrival | None = None, open_ahead: bool | None = None,
 ) -> float:  # fmt: skip
     """How far a line-up cruising at v_max can advance before Eqs. (8)-(11) could release.
 
@@ -161,7 +176,7 @@ def release_lookahead(
     arr = _arrival(hold_x, p, arrival)
     t_m, v_m0 = arr.t_m, arr.v_m0
     h, d, t_v, v = p.h, p.D, p.t_v, v_max
-    x_star = max(-v * t_m, -v * (t_m - d / v - (h + t_v) * v_m0 / v + t_v))  # a side of (10), (11a)
+    x_star = release_window(v, p, arr)  # a side of (10), (11a)
     wide = 2.0 * (h * v + d)
 
     def b_side_open(x_b: float) -> bool:
@@ -181,7 +196,9 @@ def release_lookahead(
         if ahead <= 0.0:
             return 0.0
         best = min(best, ahead)
-    if edge is not None and n and x[n - 1] < 0.0 and n - 1 not in leave_out and b_side_open(x[n - 1]):
+    if open_ahead is None:
+        open_ahead = edge is not None
+    if open_ahead and n and x[n - 1] < 0.0 and n - 1 not in leave_out and b_side_open(x[n - 1]):
         return 0.0  # the last vehicle and the virtual a ahead of it release now
     if edge is not None and n and -1 not in leave_out and b_side_open(edge):
         ahead = max(x_star, edge + wide) - x[0] - margin

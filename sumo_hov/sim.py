@@ -440,42 +440,6 @@ class LaneView:
                     vcache[i] = speed(ids[i])
         return cache, vcache
 
-    def upstream_of(self, s0: float) -> tuple[list[float], list[float]]:
-        """x = s - s0 and speeds of the vehicles upstream of s0, and of the first at or past it."""
-        # read lane by lane in bulk up to the first lane whose last vehicle is at or past s0
-        cache, ids, first = self._x, self.ids, 0
-        for count, offset in zip(self._counts, self._offsets, strict=True):
-            last = first + count
-            missing = [i for i in range(first, last) if i not in cache]
-            if missing:
-                pos = map(self._position, [ids[i] for i in missing])
-                cache.update(zip(missing, [p + offset for p in pos], strict=True))
-            if count and cache[last - 1] >= s0:
-                break
-            first = last
-        xs = []
-        for i in range(len(ids)):
-            x = cache[i] - s0
-            xs.append(x)
-            if x >= 0.0:
-                break
-        n = len(xs)
-        if self.active_ids is None:
-            return xs, [self.v(i) for i in range(n)]
-        vs = [self._v_max] * n  # settled vehicles cruise at v_max; read the active ones
-        for vid in self.active_ids:
-            i = self.index[vid]
-            if i < n:
-                vs[i] = self.v(i)
-        return xs, vs
-
-    def active_below(self, n: int) -> frozenset[int]:
-        """Indices of the active vehicles among the first ``n``."""
-        if self.active_ids is None:
-            return frozenset(range(min(n, len(self.ids))))
-        index = self.index
-        return frozenset(i for i in map(index.__getitem__, self.active_ids) if i < n)
-
     def first_at_or_after(self, x: float, s0: float) -> int:
         """Index of the first vehicle with s - s0 >= x (len(ids) if none), by bisection."""
         return bisect_left(range(len(self.ids)), x, key=lambda i: self.x(i) - s0)

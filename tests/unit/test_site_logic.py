@@ -53,17 +53,6 @@ class FakeView:
     def v(self, i):
         return self._v[i]
 
-    def upstream_of(self, s0):
-        xs = []
-        for x in self._x:
-            xs.append(x - s0)
-            if x - s0 >= 0.0:
-                break
-        return xs, self._v[: len(xs)]
-
-    def active_below(self, n):
-        return frozenset(range(min(n, len(self.ids))))
-
     def first_at_or_after(self, x, s0):
         return bisect_left(range(len(self.ids)), x, key=lambda i: self._x[i] - s0)
 
