@@ -165,6 +165,15 @@ def test_avs_leave_the_av_lane_for_an_exit_and_join_it_from_a_direct_access_ramp
         if vehicle.getTypeID(v) == "cav" and vehicle.getSpeed(v) < 1.0 and vehicle.getLaneID(v) != entry_ramp
     ]  # fmt: skip
     assert standing == []
+    # per-site a_tot/d_tot: the accelerations each site's merges caused, a part of the lane's
+    sites = ctrl.site_metrics()
+    lane_sq = ctrl.stats.acc_sq
+    site_sq = [ctrl.acc.site_sq.get(k, [0.0, 0.0])[0] for k in range(len(ctrl.sites))]
+    assert all(s > 0 for s in site_sq) and sum(site_sq) <= lane_sq * (1 + 1e-9)
+    assert all(sites[name]["a_tot"] > 0 for name in ("r0", "r1"))
+    frame = ctrl.metrics_frame()
+    assert list(frame.columns) == ["site", "metric", "value"] and set(frame["site"]) == {"r0", "r1"}
+    assert len(frame) == 2 * len(sites["r0"])
     # an AV that left is SUMO's again: its own speed and lane-change modes
     gone = next(v for v in exited if v in api.vehicle.getIDList() and v.startswith("cav"))
     assert api.vehicle.getSpeedMode(gone) == 31
