@@ -140,6 +140,12 @@ class HovController:
         for k, logic in enumerate(self.sites):
             logic.index = k
         self._demand_sites = [logic for logic in self.sites if not logic.queue.managed]
+        self._at_stop: set[str] = set()
+        """Ramp vehicles of the user's demand standing at their site's hold point (from SUMO's
+        stop events: one call per step instead of two per waiting head and tick)."""
+        self._hold_lanes = {logic.site.hold_lane for logic in self._demand_sites}
+        for logic in self._demand_sites:
+            logic.queue.watch_stops(self._at_stop)
         self._ramp_types = frozenset(t for logic in self._demand_sites for t in logic.site.ramp_types)
         self._foreign: set[str] = set()  # vehicles that are not AVs: must never be on the AV lane
         self._overrides: dict[str, float] = {}
@@ -232,8 +238,15 @@ class HovController:
                 if held is not None:  # a placed ramp head: held at x_g from this step on
                     self.session.take_control(vid)
                     apply(self.session, held)
+        if self._demand_sites:
+            started = self.session.stops_started()
+            if started:
+                for vid in started:
+                    if self.session.lane_of(vid) in self._hold_lanes:
+                        self._at_stop.add(vid)
         for vid in arrived:
             self._foreign.discard(vid)
+            self._at_stop.discard(vid)
             for logic in self._demand_sites:
                 logic.forget(vid)
 
@@ -275,6 +288,9 @@ class HovController:
         if self.acc.leaving:
             self._check_leavers(view)
         for site in self.sites:
+            if site.attempt is None:
+                site.m = None
+                continue
             site.read_m()
             if site.m is not None:  # its speed, for Eqs. (6)-(7) once it is on the AV lane
                 self._ramp_state[site.attempt.vid].v_seen = site.m[1]
@@ -393,15 +409,18 @@ class HovController:
             if k >= 0:
                 counts[k] += 1
         room = 2.0 * (self.p.vehicle_length + self.p.min_gap)
+        session = self.session
         for logic in self._demand_sites:
             st, k = logic.stats, logic.index
             st.pending = counts[k]
-            st.pending_max = max(st.pending_max, counts[k])
-            waiting = logic.queue.waiting_ids()
+            if counts[k] > st.pending_max:
+                st.pending_max = counts[k]
             spilled = counts[k] > 0
-            if waiting and not spilled:
-                lane, pos, speed = self.session.vehicle_state(waiting[-1])
-                spilled = lane == logic.first_ramp_lane and pos < room and speed < 1.0
+            if not spilled:
+                last = logic.queue.last_waiting()
+                if last is not None and session.lane_of(last) == logic.first_ramp_lane:
+                    pos, speed = session.position_speed(last)
+                    spilled = pos < room and speed < 1.0
             st.spill_samples += spilled
 
     def _site_of_route(self, vid: str) -> int:
@@ -432,12 +451,16 @@ class HovController:
             overrides = {index[vid]: demand for vid, demand in self._overrides.items() if vid in index}
             braking = set()
             for site in self.sites:
+                if not site.appendix_a.episodes:
+                    continue
                 for b in site.braking():
                     if b in index:
                         braking.add(index[b])
                         self.lineup.state[b].cause = site.index
             self.acc.run(view, self.lineup, overrides, braking)
         for site in self.sites:
+            if site.m is None:
+                continue
             cmd = site.command()
             if cmd is not None:
                 self._set_speed(cmd.vid, cmd.speed)

@@ -147,6 +147,9 @@ class Session:
         self._get_departed = pick("simulation_getDepartedIDList", api.simulation.getDepartedIDList)
         self._get_arrived = pick("simulation_getArrivedIDList", api.simulation.getArrivedIDList)
         self._get_teleports = pick("simulation_getStartingTeleportIDList", api.simulation.getStartingTeleportIDList)
+        self._get_stops_started = pick(
+            "simulation_getStopStartingVehiclesIDList", api.simulation.getStopStartingVehiclesIDList
+        )
         self._by_subscription = self.backend != "libsumo"
         self._results = None
 
@@ -248,6 +251,10 @@ class Session:
         """Vehicles SUMO started to teleport in the last step."""
         return tuple(self._get_teleports())
 
+    def stops_started(self) -> tuple[str, ...]:
+        """Vehicles that started a stop in the last step."""
+        return tuple(self._get_stops_started())
+
     def pending(self) -> tuple[str, ...]:
         """Vehicles whose departure time has come but SUMO could not insert yet."""
         return tuple(self._api.simulation.getPendingVehicles())
@@ -319,6 +326,14 @@ class Session:
         if self._results is None:
             self._results = self._api.vehicle.getAllSubscriptionResults()
         return self._results[vid]
+
+    def lane_of(self, vid: str) -> str:
+        """The lane a vehicle is on (read directly, not from a subscription)."""
+        return self._get_lane(vid)
+
+    def position_speed(self, vid: str) -> tuple[float, float]:
+        """Lane position and speed of any vehicle (read directly, not from a subscription)."""
+        return self._get_pos(vid), self._get_speed(vid)
 
     def vehicle_state(self, vid: str) -> tuple[str, float, float]:
         """Lane ID, lane position and speed of one vehicle."""

@@ -26,6 +26,7 @@ class RampQueue:
     def __init__(self, site: MergeSite, arrivals: np.ndarray | None, stopped_at: Callable[[str, str], bool]):
         self.site = site
         self._stopped_at = stopped_at
+        self._at_stop: set[str] | None = None
         self._arrivals = None if arrivals is None else list(np.sort(arrivals))
         self._next_arrival = 0
         self.placed = 0
@@ -33,6 +34,8 @@ class RampQueue:
         self._waiting: list[tuple[str, float]] = []  # demand mode: (ramp vehicle, departure), in order
         self.managed = site.queue != "demand"
         """Whether the controller places the heads (else: the user's demand, held by SUMO stops)."""
+        self.sampled = not (self._arrivals is None and self.managed)
+        """Whether the queue has a length to sample (an unlimited managed queue has none)."""
 
     def register(self, vid: str, t: float) -> list[Command]:
         """Demand mode: a ramp vehicle of the user's demand departed; it will stop at x_g."""
@@ -42,6 +45,21 @@ class RampQueue:
     def forget(self, vid: str) -> None:
         """A vehicle left the network: it no longer queues here."""
         self._waiting = [(v, t) for v, t in self._waiting if v != vid]
+
+    def watch_stops(self, at_stop: set[str]) -> None:
+        """Tell stopped vehicles by ``at_stop`` (the vehicles standing at their hold point,
+        kept by the controller from SUMO's stop events) instead of asking SUMO every tick."""
+        self._stopped_at = lambda vid, lane: vid in at_stop
+        self._at_stop = at_stop
+
+    def left_stop(self, vid: str) -> None:
+        """A released vehicle no longer stands at its stop."""
+        if self._at_stop is not None:
+            self._at_stop.discard(vid)
+
+    def last_waiting(self) -> str | None:
+        """Demand mode: the last vehicle on its way to x_g or queued there (None: none)."""
+        return self._waiting[-1][0] if self._waiting else None
 
     def waiting_ids(self) -> list[str]:
         """Demand mode: the vehicles on their way to x_g or queued there, in order."""
@@ -78,7 +96,7 @@ class RampQueue:
 
     def sample(self, t: float, heads: int, stats: SiteStats) -> None:
         """Add one sample of the queue length (``heads`` placed or waiting at x_g) to ``stats``."""
-        if self._arrivals is None and self.managed:
+        if not self.sampled:
             return  # an unlimited queue has no length
         waiting = self.length(t) + heads
         stats.queue_samples += 1

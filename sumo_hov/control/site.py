@@ -33,6 +33,7 @@ from sumo_hov.merge import (
 from sumo_hov.site import MergeSite
 
 _WAITING, _APPROACH = Phase.WAITING, Phase.APPROACH  # module constants: the per-step path avoids Enum lookups
+_NO_COMMANDS: list[Command] = []  # returned by idle ticks: never appended to
 
 
 class SimReader(Protocol):
@@ -116,6 +117,13 @@ class SiteLogic:
     # --- decisions -----------------------------------------------------------------------
     def decide(self, t: float, view, overrides: dict[str, float]) -> list[Command]:
         """One decision tick; imposed demands on b go into ``overrides`` (vehicle -> demand)."""
+        if self.attempt is None and self.next_attempt is None and not self.appendix_a.episodes:
+            queue = self.queue
+            if queue.length(t) <= 0:  # nothing to place, watch or move: the queue's sample is 0
+                if queue.sampled:
+                    self.stats.queue_samples += 1
+                self.m = None
+                return _NO_COMMANDS
         out: list[Command] = []
         self.appendix_a.update(t, view)
         att = self.attempt
@@ -153,6 +161,7 @@ class SiteLogic:
         self.stats.queue_times.append(t - att.queued_at)
         if not self.queue.managed:
             out += [Resume(att.vid), TakeControl(att.vid)]
+            self.queue.left_stop(att.vid)
         self._emit(t, "release", att.vid, x_m, v_m, a=a_id, b=b_id)
 
     def _region_tick(self, t, view, att: Attempt, x_m: float, v_m: float, overrides, out: list[Command]) -> None:
