@@ -273,7 +273,7 @@ class HovController:
             or self.acc.leaving
         ):
             ids, counts = session.lane_vehicles(lanes)
-            if ids != lineup.ids and (self.acc.leaving or self._may_join(ids)):
+            if ids != lineup.ids and (self.acc.leaving or self._may_join(ids, lineup.state)):
                 ids, counts = session.lane_vehicles_in_order(lanes)
         else:
             ids = lineup.ids
@@ -296,10 +296,11 @@ class HovController:
                 self._ramp_state[site.attempt.vid].v_seen = site.m[1]
         return view
 
-    def _may_join(self, ids: tuple[str, ...]) -> bool:
+    def _may_join(self, ids: tuple[str, ...], state: dict) -> bool:
         """Whether a vehicle new to the AV lane came neither by departure nor by a merge."""
-        state, departed, ramp = self.lineup.state, self._departed_types, self._ramp_state
-        return any(vid not in state and vid not in departed and vid not in ramp for vid in ids)
+        departed, ramp = self._departed_types, self._ramp_state
+        new = [vid for vid in ids if vid not in state]
+        return any(vid not in departed and vid not in ramp for vid in new)
 
     def _admit(self, ids: tuple[str, ...]) -> None:
         """Take over the vehicles new to the AV lane, give back those that left it alive."""

@@ -34,6 +34,7 @@ from sumo_hov.site import MergeSite
 
 _WAITING, _APPROACH = Phase.WAITING, Phase.APPROACH  # module constants: the per-step path avoids Enum lookups
 _NO_COMMANDS: list[Command] = []  # returned by idle ticks: never appended to
+_APPROACH_CACHE = 4096  # steps of the approach kept per site (one approach at 0.1 s is ~105)
 
 
 class SimReader(Protocol):
@@ -88,6 +89,7 @@ class SiteLogic:
         self.next_attempt: Attempt | None = None
         """The next head, placed at x_g while ``attempt`` merges (refill at the gate)."""
         self._v_m0 = expected_entry_speed(site.hold_x, p)
+        self._approach_steps: dict[tuple[float, float], tuple[float, float]] = {}
         self.m: tuple[float, float] | None = None
         """(x_m, v_m) of the ramp vehicle this step, while it is on the ramp."""
         self.m_lane = ""
@@ -255,7 +257,13 @@ class SiteLogic:
                 v_free, a_free = vehicle_step(v_m, state.a, att.m_demand, timing.dt, timing.decay, timing.gain, p.v_max)
                 target, state.a = limited_step(v_m, state.a, x_m, timing.dt, v_free, a_free, self.limits, p)
         elif att.phase is _APPROACH:  # Eq. (12) with the lag, integrated exactly
-            target, state.a = approach_step(v_m, state.a, timing.dt, self._v_m0, p)
+            key = (v_m, state.a)  # every approach from rest runs through the same states: a pure function, cached
+            step = self._approach_steps.get(key)
+            if step is None:
+                step = approach_step(v_m, state.a, timing.dt, self._v_m0, p)
+                if len(self._approach_steps) < _APPROACH_CACHE:
+                    self._approach_steps[key] = step
+            target, state.a = step
         else:  # the region rules' demand, held over the decision interval
             target, state.a = vehicle_step(v_m, state.a, att.m_demand, timing.dt, timing.decay, timing.gain, p.v_max)
         if state.v_set != target:
