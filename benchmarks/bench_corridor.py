@@ -145,6 +145,7 @@ def main() -> None:
             "release_evaluations": b[0]["release_evaluations"],
             "avs_per_evaluation": b[0]["avs_per_evaluation"],
             "min_gap_m": b[0]["min_gap_m"],
+            "av_updates_per_vs": b[0]["av_updates"] / steps_b,
         }
         row["cost_ratio"] = row["us_per_vs_hov"] / row["us_per_vs_plain"]
         table[k] = row
@@ -156,7 +157,8 @@ def main() -> None:
             f" (ctrl.step {row['us_per_vs_ctrl_step']:5.3f} us/vs)  b/a {row['cost_ratio']:4.2f} per vs  "
             f"RSS {med['plain']['peak_rss_mb']:.0f}/{med['hov']['peak_rss_mb']:.0f} MB  merges/site "
             f"{min(merges)}-{max(merges)} (mean {statistics.mean(merges):.1f}), failed {row['failed_merges']}  "
-            f"release evaluations {row['release_evaluations']} x {row['avs_per_evaluation']:.1f} AVs",
+            f"release evaluations {row['release_evaluations']} x {row['avs_per_evaluation']:.1f} AVs  "
+            f"AV updates per vehicle-step {row['av_updates_per_vs']:.3f}",
             flush=True,
         )
     lo, hi = min(args.ramps), max(args.ramps)
