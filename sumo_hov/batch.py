@@ -32,8 +32,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from sumo_hov.config import Scenario
-from sumo_hov.executors import dask_executor, failed_row, local_executor, run_in_subprocess
+from sumo_hov.config import ConfigError, Scenario
+from sumo_hov.executors import TMP_DIR, dask_executor, failed_row, local_executor, run_in_subprocess
 from sumo_hov.sweep import SWEEP_KEYS, VARIANT, RunSpec, Sweep, derive_seeds, load_sweep, run_id
 from sumo_hov.tables import METRICS, RESULTS, ROWS, SUMMARY, load_rows, summarise, write_row, write_tables
 
@@ -94,6 +94,57 @@ def expected_run_s(scenario: Scenario) -> float:
     return 5.0 + scenario.run.duration * 0.01
 
 
+_SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
+
+
+def check_dask_address(address: str) -> None:
+    """A scheduler address Dask can connect to: SCHEME://HOST:PORT or HOST:PORT."""
+    rest = address
+    for scheme in _SCHEMES:
+        if address.startswith(scheme):
+            rest = address[len(scheme) :]
+            break
+    else:
+        if "://" in address:
+            raise ConfigError(
+                f"--dask: unknown address scheme in {address[:80]!r} (use {', '.join(s[:-3] for s in _SCHEMES)})"
+            )
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit():
+        raise ConfigError(f"--dask: {address[:80]!r} is not HOST:PORT or SCHEME://HOST:PORT")
+
+
+class SweepLock:
+    """One sweep at a time per output folder: ``.lock`` holds the running sweep's PID; a lock
+    whose process is gone (a killed sweep) is taken over."""
+
+    def __init__(self, out: Path):
+        self.path = Path(out) / ".lock"
+
+    def __enter__(self) -> SweepLock:
+        try:
+            pid = int(self.path.read_text().strip())
+        except (FileNotFoundError, ValueError):
+            pid = None
+        if pid is not None and pid != os.getpid() and _alive(pid):
+            raise ConfigError(f"{self.path.parent}: in use by PID {pid} (another sweep is writing there)")
+        self.path.write_text(str(os.getpid()))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def run_sweep(
     sweep: Sweep,
     out: Path,
@@ -107,7 +158,20 @@ def run_sweep(
 ) -> dict[str, Any]:
     """Run every missing run of ``sweep`` into ``out`` and write the tables; return counts."""
     out = Path(out)
+    if jobs is not None and jobs < 1:
+        raise ConfigError(f"--jobs: expected a whole number >= 1, got {jobs}")
+    if dask:
+        check_dask_address(dask)
     out.mkdir(parents=True, exist_ok=True)
+    with SweepLock(out):
+        return _run_locked(sweep, out, jobs, dask, dask_local, keep_files, retry_failed, csv, progress)
+
+
+def _run_locked(sweep, out, jobs, dask, dask_local, keep_files, retry_failed, csv, progress) -> dict[str, Any]:
+    tmp = out / "runs" / TMP_DIR
+    if tmp.is_dir():  # specs and rows of runs a killed sweep had in flight
+        for leftover in tmp.iterdir():
+            leftover.unlink(missing_ok=True)
     (out / SWEEP_COPY).write_text(sweep.source or "", encoding="utf-8")
     todo, kept = pending(sweep, out, retry_failed)
     specs = [_spec(run, out, keep_files) for run in todo]

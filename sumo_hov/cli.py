@@ -48,6 +48,24 @@ def _scenario_from_args(args: argparse.Namespace) -> Scenario:
     return scenario.with_values(values)
 
 
+def _check_run_out(path: Path) -> None:
+    """``run --out`` never overwrites a file it did not create: a folder that holds a file a
+    run writes must be a run folder of sumo-hov's (``result.json`` or ``INCOMPLETE`` there)."""
+    from sumo_hov.files import RunFolder
+    from sumo_hov.network import NET_FILE, PLAIN_FILES
+
+    if not path.is_dir() or (path / RunFolder.RESULT).exists() or (path / RunFolder.INCOMPLETE).exists():
+        return
+    written = {"scenario.toml", "hov.gui.xml", NET_FILE, *PLAIN_FILES, RunFolder.ROUTES, RunFolder.CONFIG,
+               RunFolder.TRIPINFO, RunFolder.COLLISIONS, RunFolder.EVENTS}  # fmt: skip
+    clash = sorted(name for name in written if (path / name).exists())
+    if clash:
+        raise ConfigError(
+            f"--out {path}: holds {', '.join(clash[:3])}{' ...' if len(clash) > 3 else ''}, which a run would "
+            "overwrite and sumo-hov did not write (no result.json or INCOMPLETE there): choose another folder"
+        )
+
+
 def _check_out(path: Path) -> None:
     """Fail early if ``path`` cannot become an output folder (trying it, as root ignores modes)."""
     probe = path
@@ -69,6 +87,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = _scenario_from_args(args)
     out = Path(args.out) if args.out else Path("runs") / time.strftime(f"run-%Y%m%d-%H%M%S-seed{scenario.run.seed}")
+    _check_run_out(out)
     _check_out(out)
     bar = None
     if not args.json and sys.stderr.isatty():
@@ -121,12 +140,16 @@ def _scenarios_dir() -> Path:
 
 
 def _sweep_and_plot(sweep, out: Path, args: argparse.Namespace) -> int:
-    from sumo_hov.batch import run_sweep
+    from sumo_hov.batch import check_dask_address, run_sweep
     from sumo_hov.plots import plot_sweep_folder
 
-    _check_out(out)
+    if args.jobs is not None and args.jobs < 1:  # all input checked before anything is written
+        raise ConfigError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    if getattr(args, "dask", None):
+        check_dask_address(args.dask)
     if getattr(args, "dask", None) and getattr(args, "dask_local", False):
         raise ConfigError("--dask and --dask-local exclude each other")
+    _check_out(out)
     counts = run_sweep(
         sweep, out, jobs=args.jobs, dask=args.dask, dask_local=args.dask_local, keep_files=args.keep_files,
         retry_failed=args.retry_failed, csv=args.csv, progress=sys.stderr.isatty(),

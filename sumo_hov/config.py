@@ -38,6 +38,12 @@ def _describe_range(meta: dict) -> str:
     return " and ".join(part for part in (left, right) if part) or "any value"
 
 
+def _show(value: Any, limit: int = 60) -> str:
+    """A value for an error message, cut to ``limit`` characters (a 1 MB value gives one short line)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _check_field(section: str, f: dataclasses.Field, value: Any) -> None:
     """Raise ConfigError unless ``value`` has the field's type and lies in its range."""
     name, meta = f"{section}.{f.name}", f.metadata
@@ -52,14 +58,14 @@ def _check_field(section: str, f: dataclasses.Field, value: Any) -> None:
     else:
         ok = isinstance(value, kind)
     if not ok:
-        raise ConfigError(f"{name}: expected {kind.__name__}, got {value!r}")
+        raise ConfigError(f"{name}: expected {kind.__name__}, got {_show(value)}")
     if meta["choices"] and value not in meta["choices"]:
-        raise ConfigError(f"{name}: {value!r} is not {_describe_range(meta)}")
+        raise ConfigError(f"{name}: {_show(value)} is not {_describe_range(meta)}")
     lo, hi = meta["lo"], meta["hi"]
     too_low = lo is not None and (value <= lo if meta["lo_open"] else value < lo)
     if too_low or (hi is not None and value > hi):
         unit = f" {meta['unit']}" if meta["unit"] else ""
-        raise ConfigError(f"{name}: {value!r}{unit} is out of range (must be {_describe_range(meta)})")
+        raise ConfigError(f"{name}: {_show(value)}{unit} is out of range (must be {_describe_range(meta)})")
 
 
 class _Validated:
@@ -275,7 +281,7 @@ def scenario_from_mapping(data: dict[str, Any]) -> Scenario:
     for key, value in data.items():
         if key in SECTIONS:
             if not isinstance(value, dict):
-                raise ConfigError(f"{key}: expected a table [{key}], got {value!r}")
+                raise ConfigError(f"{key}: expected a table [{key}], got {_show(value)}")
             for name, item in value.items():
                 section, resolved = resolve_key(f"{key}.{name}")
                 if resolved in tables[section]:
@@ -316,7 +322,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     key, sep, raw = text.partition("=")
     key = key.strip()
     if not sep or not key:
-        raise ConfigError(f"--set {text!r}: expected key=value")
+        raise ConfigError(f"--set {_show(text)}: expected key=value")
     resolve_key(key)
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]

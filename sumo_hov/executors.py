@@ -10,23 +10,42 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterable
+from pathlib import Path
 from typing import Any
 
 from sumo_hov.config import ConfigError
 
+TMP_DIR = ".tmp"
+"""Folder, beside the run folders of a sweep, of the specs and rows of the runs in flight."""
+
+
+def worker_command(spec_path: str, row_path: str) -> tuple[list[str], dict[str, str]]:
+    """The worker's command line and environment: the package this process imported, not
+    whatever ``sumo_hov`` the current folder holds (``-P``: nothing is put before the path;
+    the parent's package root comes first on ``PYTHONPATH``)."""
+    import sumo_hov
+
+    root = str(Path(sumo_hov.__file__).resolve().parent.parent)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return [sys.executable, "-P", "-m", "sumo_hov.worker", spec_path, row_path], env
+
 
 def run_in_subprocess(spec: dict[str, Any], timeout_s: float) -> dict[str, Any]:
-    """Run one sweep run in a fresh Python process; return its row (failed rows included)."""
+    """Run one sweep run in a fresh Python process; return its row (failed rows included).
+
+    The run's spec and row files live in ``.tmp`` beside the run folders (a killed sweep
+    leaves them there, and the next start of the sweep clears them)."""
     started = time.perf_counter()
-    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as fh:
+    tmp = Path(spec["out"]).parent / TMP_DIR
+    tmp.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, dir=tmp) as fh:
         json.dump(spec, fh)
         spec_path = fh.name
     row_path = spec_path + ".row"
     try:
-        proc = subprocess.run(
-            [sys.executable, "-m", "sumo_hov.worker", spec_path, row_path],
-            capture_output=True, text=True, timeout=timeout_s,
-        )  # fmt: skip
+        cmd, env = worker_command(spec_path, row_path)
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, env=env)
         if os.path.exists(row_path):
             with open(row_path, encoding="utf-8") as fh:
                 return json.load(fh)

@@ -7,6 +7,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -102,6 +103,31 @@ def run_id(scenario: Scenario) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def show(value: Any, limit: int = 60) -> str:
+    """A value for an error message, cut to ``limit`` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """TOML's dotted keys (``model.t_v = ...``) as the qualified keys they spell."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{name}."))
+        else:
+            out[name] = value
+    return out
+
+
+def _is_seed(key: str) -> bool:
+    try:
+        return resolve_key(key) == ("run", "seed")
+    except ConfigError:
+        return False
+
+
 def _check_grid(grid: Any, where: str) -> dict[str, list[Any]]:
     if not isinstance(grid, dict) or not grid:
         raise ConfigError(f"{where}: [grid] must be a table with at least one key")
@@ -138,7 +164,8 @@ def _check_distinct(runs: list[RunSpec]) -> None:
         if other is not run:
 
             def label(r: RunSpec) -> str:
-                return ", ".join(f"{k} = {v!r}" for k, v in r.values.items()) + (f" ({r.variant})" if r.variant else "")
+                values = ", ".join(f"{k} = {show(v)}" for k, v in r.values.items())
+                return values + (f" ({r.variant})" if r.variant else "")
 
             raise ConfigError(f"points {label(other)} and {label(run)} are the same scenario")
 
@@ -150,6 +177,8 @@ def load_sweep(path: str | Path) -> Sweep:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: invalid TOML: {err}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not UTF-8 text, not a sweep file") from None
     except IsADirectoryError:
         raise ConfigError(f"{path}: is a directory, not a sweep file") from None
     except FileNotFoundError:
@@ -160,23 +189,42 @@ def load_sweep(path: str | Path) -> Sweep:
             f"{path}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(SWEEP_KEYS))})"
         )
     base_name = data.get("base", "default")
-    if not isinstance(base_name, str):
-        raise ConfigError(f'{path}: base: expected a file name or "default"')
-    base = Scenario() if base_name == "default" else load_scenario(path.parent / base_name)
+    if not isinstance(base_name, str) or not base_name.strip():
+        raise ConfigError(f'{path}: base: expected a scenario file name or "default", got {show(base_name)}')
+    try:
+        base = Scenario() if base_name == "default" else load_scenario(path.parent / base_name)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: base: {err}") from None
     seeds, base_seed = data.get("seeds", 1), data.get("base_seed", 1)
     for key, value in (("seeds", seeds), ("base_seed", base_seed)):
         if not isinstance(value, int) or isinstance(value, bool) or value < (1 if key == "seeds" else 0):
-            raise ConfigError(f"{path}: {key}: expected a whole number >= {1 if key == 'seeds' else 0}, got {value!r}")
+            lowest = 1 if key == "seeds" else 0
+            raise ConfigError(f"{path}: {key}: expected a whole number >= {lowest}, got {show(value)}")
     timeout = data.get("timeout_s", 0.0)
-    if not isinstance(timeout, int | float) or isinstance(timeout, bool) or timeout < 0:
-        raise ConfigError(f"{path}: timeout_s: expected a number >= 0, got {timeout!r}")
+    if not isinstance(timeout, int | float) or isinstance(timeout, bool) or not math.isfinite(timeout) or timeout < 0:
+        raise ConfigError(f"{path}: timeout_s: expected a finite number of seconds >= 0 (0: automatic), got "
+                          f"{show(timeout)}")  # fmt: skip
     fixed = data.get("set", {})
     quick = data.get("quick", {})
     for name, table in (("set", fixed), ("quick", quick)):
         if not isinstance(table, dict):
             raise ConfigError(f"{path}: [{name}] must be a table")
-    grid = _check_grid(data.get("grid"), str(path))
-    variants = _check_variants(data.get("variants", {}), grid, str(path))
+    fixed, quick = flatten(fixed), flatten(quick)
+    grid = data.get("grid")
+    grid = _check_grid(flatten(grid) if isinstance(grid, dict) else grid, str(path))
+    variants = data.get("variants", {})
+    if isinstance(variants, dict):
+        variants = {name: flatten(v) if isinstance(v, dict) else v for name, v in variants.items()}
+    variants = _check_variants(variants, grid, str(path))
+    for where, table in (("set", fixed), ("quick", quick), ("grid", grid), *(
+        (f"variants.{n}", v) for n, v in variants.items()
+    )):  # fmt: skip
+        for key in table:
+            if key != "seeds" and _is_seed(key):
+                raise ConfigError(
+                    f"{path}: {where}.{key}: the runs' seeds come from `seeds` and `base_seed` (each point runs "
+                    "`seeds` seeds derived from `base_seed`); a seed cannot be set or swept"
+                )
     figure = str(data.get("figure", ""))
     source = path.read_text(encoding="utf-8")
     sweep = Sweep(path.stem, base, grid, seeds, base_seed, figure, fixed, quick, float(timeout), source, variants)

@@ -1,0 +1,134 @@
+"""Sweep input and sweep folders (issue #13): every malformed sweep file or option is exit 2
+with one short line naming the file and the key, before anything is written; two sweeps never
+share a folder; workers import the package the parent imported; leftovers are cleared."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sumo_hov.batch import SweepLock
+from sumo_hov.cli import main
+from sumo_hov.config import ConfigError
+from sumo_hov.executors import TMP_DIR, worker_command
+from sumo_hov.sweep import load_sweep
+
+GRID = "[grid]\nt_v = [1.0, 2.0]\n[set]\nduration = 20.0\n"
+
+SWEEP_CASES = {
+    "nan_timeout": ("timeout_s = nan\n" + GRID, "timeout_s"),
+    "inf_timeout": ("timeout_s = inf\n" + GRID, "timeout_s"),
+    "empty_base": ('base = ""\n' + GRID, "base"),
+    "missing_base": ('base = "nope.toml"\n' + GRID, "base"),
+    "grid_over_seed": ("[grid]\nseed = [1, 2, 3]\n", "grid.seed"),
+    "seed_in_set": ("[set]\nseed = 3\n[grid]\nt_v = [1.0]\n", "set.seed"),
+    "duplicate_points": ("[grid]\nt_v = [1.0, 1.0]\n", "same scenario"),
+    "huge_value": ('[grid]\nt_v = ["' + "x" * 1_000_000 + '"]\n', "model.t_v"),
+}
+
+
+@pytest.fixture
+def here(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.mark.parametrize("name", list(SWEEP_CASES))
+def test_a_malformed_sweep_file_is_exit_2_with_one_short_line_and_nothing_written(name, here, capsys):
+    text, needle = SWEEP_CASES[name]
+    (here / "s.toml").write_text(text)
+    assert main(["sweep", "s.toml", "--out", "out"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "s.toml" in err and len(err) < 400
+    assert not (here / "out").exists()
+
+
+def test_a_sweep_file_that_is_not_text_is_exit_2(here, capsys):
+    (here / "s.toml").write_bytes(bytes(range(256)) * 4)
+    assert main(["sweep", "s.toml", "--out", "out"]) == 2
+    assert "not UTF-8" in capsys.readouterr().err and not (here / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--jobs", "-1"], "--jobs"),
+        (["--jobs", "0"], "--jobs"),
+        (["--dask", "htp://host:8786"], "address scheme"),
+        (["--dask", "host"], "HOST:PORT"),
+    ],  # fmt: skip
+)
+def test_bad_sweep_options_are_exit_2_before_anything_is_written(argv, needle, here, capsys):
+    (here / "s.toml").write_text(GRID)
+    assert main(["sweep", "s.toml", "--out", "out", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err
+    assert not (here / "out").exists()
+
+
+def test_dotted_keys_in_a_grid_are_the_qualified_keys_they_spell(here):
+    (here / "s.toml").write_text("[grid]\nmodel.t_v = [1.0, 2.0]\n[set]\nrun.duration = 20.0\n")
+    sweep = load_sweep(here / "s.toml")
+    assert list(sweep.grid) == ["model.t_v"] and len(sweep.runs()) == 2
+    assert {r.scenario.model.t_v for r in sweep.runs()} == {1.0, 2.0}
+    assert all(r.scenario.run.duration == 20.0 for r in sweep.runs())
+
+
+def test_a_second_sweep_on_the_same_folder_is_refused_while_the_first_runs(here):
+    out = here / "out"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        (out / ".lock").write_text(str(holder.pid))
+        with pytest.raises(ConfigError, match=f"in use by PID {holder.pid}"), SweepLock(out):
+            pass
+    finally:
+        holder.kill()
+        holder.wait()
+    with SweepLock(out):  # the holder is gone: its lock is taken over
+        assert (out / ".lock").read_text() == str(os.getpid())
+    assert not (out / ".lock").exists()
+
+
+def test_workers_import_the_package_the_parent_imported_not_the_current_folders(here):
+    """A decoy ``sumo_hov`` in the current folder (another checkout) is not what a worker runs."""
+    decoy = here / "sumo_hov"
+    decoy.mkdir()
+    (decoy / "__init__.py").write_text("")
+    (decoy / "worker.py").write_text("import sys\nprint('DECOY', file=sys.stderr)\nsys.exit(7)\n")
+    cmd, env = worker_command(str(here / "spec.json"), str(here / "row.json"))
+    (here / "spec.json").write_text(json.dumps({"out": str(here / "r"), "scenario": {}, "row": {}}))
+    probe = subprocess.run([*cmd[:2], "-c", "import sumo_hov, sys; print(sumo_hov.__file__)"], env=env,
+                           capture_output=True, text=True, cwd=here)  # fmt: skip
+    import sumo_hov
+
+    assert Path(probe.stdout.strip()).resolve() == Path(sumo_hov.__file__).resolve()
+    run = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=here)
+    assert "DECOY" not in run.stderr and run.returncode != 7
+
+
+def test_a_restarted_sweep_clears_what_a_killed_one_left_in_flight(here):
+    (here / "s.toml").write_text("[grid]\nt_v = [1.0]\n[set]\nduration = 20.0\n")
+    tmp = here / "out" / "runs" / TMP_DIR
+    tmp.mkdir(parents=True)
+    (tmp / "tmpabc.json").write_text("{}")
+    (tmp / "tmpabc.json.row").write_text("{}")
+    assert main(["sweep", "s.toml", "--out", "out", "--jobs", "1"]) in (0, 1)
+    assert list(tmp.iterdir()) == []
+
+
+def test_run_out_never_overwrites_a_file_it_did_not_create(here, capsys):
+    exp = here / "exp"
+    exp.mkdir()
+    mine = "# my own notes\nt_v = 1.0\n[run]\nduration = 20.0\n"
+    (exp / "scenario.toml").write_text(mine)
+    assert main(["run", "exp/scenario.toml", "--out", "exp"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "scenario.toml" in err and "another folder" in err
+    assert (exp / "scenario.toml").read_text() == mine and sorted(p.name for p in exp.iterdir()) == ["scenario.toml"]
+    # a folder of sumo-hov's own earlier run is run into again
+    assert main(["run", "exp/scenario.toml", "--out", "again"]) == 0
+    assert main(["run", "exp/scenario.toml", "--out", "again"]) == 0
