@@ -185,8 +185,6 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from sumo_hov.plots import plot_sweep_folder
 
     folder = Path(args.folder)
-    if not (folder / "summary.parquet").exists():
-        raise ConfigError(f"{folder}: no summary.parquet here (run sumo-hov sweep first)")
     for path in plot_sweep_folder(folder):
         print(path)
     return 0
@@ -196,8 +194,6 @@ def cmd_report(args: argparse.Namespace) -> int:
     from sumo_hov.plots import summary_markdown
 
     folder = Path(args.folder)
-    if not (folder / "summary.parquet").exists():
-        raise ConfigError(f"{folder}: no summary.parquet here (run sumo-hov sweep first)")
     print(summary_markdown(folder), end="")
     return 0
 

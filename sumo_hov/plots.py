@@ -74,17 +74,50 @@ def plot_summary(
     return paths
 
 
-def plot_sweep_folder(folder: Path) -> list[Path]:
-    """Draw the figure of the sweep results in ``folder`` (written by ``sumo-hov sweep``)."""
-    from sumo_hov.batch import RESULTS, SUMMARY, SWEEP_COPY
-
-    folder = Path(folder)
-    summary = pd.read_parquet(folder / SUMMARY)
-    results = pd.read_parquet(folder / RESULTS)
+def load_sweep_folder(folder: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict, list[str]]:
+    """The tables and the sweep file of a finished sweep folder, and the grid's column names;
+    a ConfigError (exit 2, one line) for a folder that is not one, is damaged, or has no
+    finished run."""
     import tomllib
 
-    sweep = tomllib.loads((folder / SWEEP_COPY).read_text(encoding="utf-8"))
-    grid_keys = list(sweep.get("grid", {}))
+    from sumo_hov.batch import RESULTS, SUMMARY, SWEEP_COPY
+    from sumo_hov.config import ConfigError, resolve_key
+    from sumo_hov.sweep import flatten
+
+    folder = Path(folder)
+    for name in (SUMMARY, RESULTS, SWEEP_COPY):
+        if not (folder / name).is_file():
+            raise ConfigError(f"{folder}: no {name} here (run sumo-hov sweep into it first)")
+    tables = []
+    for name in (SUMMARY, RESULTS):
+        try:
+            tables.append(pd.read_parquet(folder / name))
+        except Exception as err:  # noqa: BLE001 - pyarrow raises several types for a damaged file
+            raise ConfigError(
+                f"{folder / name}: damaged ({type(err).__name__}); run the sweep again to rewrite it"
+            ) from None
+    summary, results = tables
+    try:
+        sweep = tomllib.loads((folder / SWEEP_COPY).read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{folder / SWEEP_COPY}: damaged ({type(err).__name__})") from None
+    grid = sweep.get("grid", {})
+    keys = []
+    for key in flatten(grid) if isinstance(grid, dict) else {}:
+        try:
+            keys.append(resolve_key(key)[1])
+        except ConfigError:
+            keys.append(key)
+    done = results[results["status"] == "done"] if "status" in results else results.iloc[:0]
+    if done.empty or any(k not in summary for k in keys):
+        raise ConfigError(f"{folder}: no finished run ({len(results)} failed or missing): nothing to show")
+    return summary, results, sweep, keys
+
+
+def plot_sweep_folder(folder: Path) -> list[Path]:
+    """Draw the figure of the sweep results in ``folder`` (written by ``sumo-hov sweep``)."""
+    folder = Path(folder)
+    summary, results, sweep, grid_keys = load_sweep_folder(folder)
     done = results[results["status"] == "done"]
     seeds = int(summary["n"].max()) if len(summary) else 0
     t_max = sorted(done["duration"].unique().tolist()) if len(done) else []
@@ -98,13 +131,7 @@ REPORT_METRICS = tuple((m.key, m.short, ".1f" if m.fmt == "d" else m.fmt) for m 
 
 def summary_markdown(folder: Path) -> str:
     """The summary of a sweep folder as a Markdown table: mean ± 95% CI per point."""
-    import tomllib
-
-    from sumo_hov.batch import SUMMARY, SWEEP_COPY
-
-    folder = Path(folder)
-    summary = pd.read_parquet(folder / SUMMARY)
-    keys = list(tomllib.loads((folder / SWEEP_COPY).read_text(encoding="utf-8")).get("grid", {}))
+    summary, _, _, keys = load_sweep_folder(Path(folder))
     head = [*keys, "n", *(label for _, label, _ in REPORT_METRICS)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for _, row in summary.sort_values(keys).iterrows():

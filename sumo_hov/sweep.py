@@ -52,8 +52,9 @@ class Sweep:
         return [(name, {**point, **over}) for point in self.points() for name, over in self.variants.items()]
 
     def table_keys(self) -> list[str]:
-        """The columns that identify a point in the tables."""
-        return list(self.grid) + ([VARIANT] if self.variants else [])
+        """The columns that identify a point in the tables (a qualified grid key such as
+        ``model.t_v`` is the column of its field, ``t_v``)."""
+        return [resolve_key(key)[1] for key in self.grid] + ([VARIANT] if self.variants else [])
 
     def seed_list(self) -> list[int]:
         """The run seeds: derived from base_seed, the same for every point (common random numbers)."""

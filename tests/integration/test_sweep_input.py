@@ -132,3 +132,49 @@ def test_run_out_never_overwrites_a_file_it_did_not_create(here, capsys):
     # a folder of sumo-hov's own earlier run is run into again
     assert main(["run", "exp/scenario.toml", "--out", "again"]) == 0
     assert main(["run", "exp/scenario.toml", "--out", "again"]) == 0
+
+
+@pytest.fixture(scope="module")
+def finished_sweep(tmp_path_factory):
+    """A finished two-point sweep (20 s runs) with a dotted grid key."""
+    folder = tmp_path_factory.mktemp("sweep")
+    (folder / "s.toml").write_text("[grid]\nmodel.t_v = [1.0, 2.0]\n[set]\nrun.duration = 20.0\n")
+    assert main(["sweep", str(folder / "s.toml"), "--out", str(folder / "out"), "--jobs", "2"]) == 0
+    return folder / "out"
+
+
+def test_plot_and_report_read_a_sweep_with_dotted_grid_keys(finished_sweep, capsys):
+    assert main(["report", str(finished_sweep)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 4 and lines[0].startswith("| t_v | n |")
+    assert [line.split("|")[1].strip() for line in lines[2:]] == ["1", "2"]
+    assert main(["plot", str(finished_sweep)]) == 0
+    assert any(p.suffix == ".png" for p in (finished_sweep / "figures").iterdir())
+
+
+@pytest.mark.parametrize("damage", ["truncated_summary", "missing_sweep_file", "all_failed", "not_a_sweep"])
+@pytest.mark.parametrize("command", ["plot", "report"])
+def test_plot_and_report_on_a_damaged_sweep_folder_are_exit_2_with_one_line(finished_sweep, tmp_path, damage,
+                                                                             command, capsys):  # fmt: skip
+    import shutil
+
+    import pandas as pd
+
+    folder = tmp_path / "copy"
+    shutil.copytree(finished_sweep, folder)
+    if damage == "truncated_summary":
+        data = (folder / "summary.parquet").read_bytes()
+        (folder / "summary.parquet").write_bytes(data[: len(data) // 2])
+    elif damage == "missing_sweep_file":
+        (folder / "sweep.toml").unlink()
+    elif damage == "all_failed":
+        results = pd.read_parquet(folder / "results.parquet")
+        results["status"] = "failed"
+        results.to_parquet(folder / "results.parquet")
+        pd.DataFrame({"n": []}).to_parquet(folder / "summary.parquet")
+    else:
+        folder = tmp_path / "empty"
+        folder.mkdir()
+    assert main([command, str(folder)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(folder) in err
