@@ -226,6 +226,7 @@ def test_the_summary_prints_as_a_markdown_table(tmp_path):
 
     frame = pd.DataFrame({"t_v": [0.0, 0.0, 2.5, 2.5], "t_ave_s": [0.1, 0.2, 0.01, 0.02], "status": ["done"] * 4})
     summarise(frame, ["t_v"]).to_parquet(tmp_path / SUMMARY)
+    frame.to_parquet(tmp_path / "results.parquet")
     (tmp_path / "sweep.toml").write_text("[grid]\nt_v = [0.0, 2.5]\n")
     table = summary_markdown(tmp_path)
     assert table.splitlines()[0].startswith("| t_v | n | t_ave [s]")
