@@ -144,3 +144,26 @@ def test_plot_and_report_on_any_folder_exit_2_without_a_traceback(command, files
     code, err = _run([command, str(folder)], monkeypatch, capsys, tmp_path)
     assert code == 2, err
     assert len(err.strip().splitlines()) == 1 and len(err) < 600
+
+
+WORDS = ["run", "sweep", "plot", "report", "reproduce", "keys", "networks", "sites", "fig3", "all", "ablation",
+         "--jobs", "-1", "0", "2", "--seeds", "--out", "out", "--set", "t_v=nan", "--dask", "tcp://x:1", "htp://x",
+         "--quick", "--av-lanes", "lane_0", "nope.net.xml", "--duration", "-5", "--seed", "x", "--backend", "gui",
+         "--json", "--strict", "--csv", "\x00", "é" * 3, "s.toml"]  # fmt: skip
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(argv=st.lists(st.sampled_from(WORDS), min_size=1, max_size=6))
+def test_any_command_line_exits_0_1_or_2_and_never_raises(argv, tmp_path, monkeypatch, capsys):
+    """Random command lines over every command: a usage error is exit 2; nothing raises.
+    (The stubs stand in for SUMO runs, sweeps and network builds.)"""
+    import sumo_hov.network
+
+    folder = Path(tempfile.mkdtemp(dir=tmp_path))
+    (folder / "s.toml").write_text("[grid]\nt_v = [1.0]\n")
+    monkeypatch.setattr(cli, "_sweep_and_plot", lambda sweep, out, args: 0)
+    monkeypatch.setattr(cli, "format_table", lambda result: "")
+    monkeypatch.setattr(sumo_hov.network, "build_network", lambda spec, out: out / "hov.net.xml")
+    code, err = _run(argv, monkeypatch, capsys, folder)
+    assert code in (0, 1, 2), err
+    assert "Traceback" not in err
