@@ -61,9 +61,11 @@ its update, so this is a threshold for speed, not for correctness."""
 
 
 def _sum(values: list[float]) -> float:
-    """The sum numpy's reduction gives (the reference's order), without numpy for 1 or 2."""
-    if len(values) <= 2:
-        return values[0] + values[1] if len(values) == 2 else values[0]
+    """The sum numpy's reduction gives (the reference's order): below 8 values numpy adds them
+    one after the other, as ``sum`` does (the values are squares, so no -0.0 arises); from 8 on
+    it sums pairwise, so numpy is called (tested bit-identical on random values)."""
+    if len(values) < 8:
+        return sum(values)
     return float(np.sum(values))
 
 

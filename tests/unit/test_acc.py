@@ -214,3 +214,16 @@ def test_the_single_vehicle_step_is_bit_identical_to_the_vectorised_one():
                 vec_v[i],
                 vec_a[i],
             )
+
+
+def test_the_lanes_sums_of_eqs_6_7_add_as_numpys_reduction_does():
+    """acc_loop._sum: numpy's order, bit for bit, for every length (sequential below 8, pairwise above)."""
+    import numpy as np
+
+    from sumo_hov.control.acc_loop import _sum
+
+    rng = np.random.default_rng(21)
+    for _ in range(20000):
+        n = int(rng.integers(1, 20))
+        values = list((rng.uniform(0.0, 1.0, n) * 10.0 ** rng.integers(-9, 3, n)) ** 2)
+        assert _sum(values) == float(np.sum(values))
