@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 from pathlib import Path
 from typing import Any
 
@@ -115,21 +116,39 @@ def check_dask_address(address: str) -> None:
 
 
 class SweepLock:
-    """One sweep at a time per output folder: ``.lock`` holds the running sweep's PID; a lock
-    whose process is gone (a killed sweep) is taken over."""
+    """One sweep at a time per output folder: ``.lock`` (created exclusively) holds the running
+    sweep's host and PID; a lock of this host whose process is gone (a killed sweep) is taken
+    over, one of another host is not (its process cannot be checked from here)."""
 
     def __init__(self, out: Path):
         self.path = Path(out) / ".lock"
+        self.mine = f"{socket.gethostname()}:{os.getpid()}"
 
     def __enter__(self) -> SweepLock:
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                self._check_holder()
+                self.path.unlink(missing_ok=True)  # a dead holder's: taken over
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(self.mine)
+            return self
+        raise ConfigError(f"{self.path.parent}: another sweep took the folder at the same moment")
+
+    def _check_holder(self) -> None:
         try:
-            pid = int(self.path.read_text().strip())
+            host, _, pid_text = self.path.read_text().strip().rpartition(":")
+            pid = int(pid_text)
         except (FileNotFoundError, ValueError):
-            pid = None
-        if pid is not None and pid != os.getpid() and _alive(pid):
-            raise ConfigError(f"{self.path.parent}: in use by PID {pid} (another sweep is writing there)")
-        self.path.write_text(str(os.getpid()))
-        return self
+            return
+        here = host in ("", socket.gethostname())
+        if not here or (pid != os.getpid() and _alive(pid)):
+            raise ConfigError(
+                f"{self.path.parent}: in use by PID {pid}{'' if here else f' on {host}'} (another sweep is writing "
+                f"there; if it is gone, delete {self.path.name})"
+            )
 
     def __exit__(self, *exc) -> None:
         self.path.unlink(missing_ok=True)

@@ -68,8 +68,8 @@ class _AvPath:
             nxt = route[k + 1] if k + 1 < len(route) else None
             if nxt is None or nxt == self.next_edge.get(edge):
                 continue
-            if edge not in self.next_edge and nxt in self._links_of(self.lane_of[edge]):
-                return None  # drives on from the AV lane's end
+            if nxt in self._links_of(self.lane_of[edge]):
+                return None  # drives off the AV lane by a connection (its end, a direct exit)
             return self._end[edge]
         return None
 
@@ -128,6 +128,10 @@ class HovController:
         # tell all (vehicles keep their order along the lanes)
         self._entry_lanes = session.entry_lanes(self._av_lanes)
         self._entered: tuple = ()
+        # and a vehicle that drives off the AV lane (its end, a direct exit) leaves the lane it was
+        # on: watched too, so that a join by lane change in the same step cannot hide it
+        self._exit_lanes = session.exit_lanes(self._av_lanes)
+        self._exited: tuple = ()
         self._lineup_may_change = True
         self.events: list[dict] = []
         arrivals = ramp_arrivals or {}
@@ -192,12 +196,13 @@ class HovController:
         if round(t / self.dt) % self._every == 0:  # decisions at multiples of the interval, whatever the step
             self._overrides = {}
             state = self.lineup.state
+            overrides = self._overrides
             for site in self.sites:
-                before = len(self._overrides)
-                commands = site.decide(t, view, self._overrides)
-                if len(self._overrides) != before:  # Eq. (13)/(16) on b: its disturbance is this site's
-                    for vid in self._overrides:
-                        if vid in state:
+                before = dict(overrides) if overrides else None
+                commands = site.decide(t, view, overrides)
+                if overrides and overrides != before:  # Eq. (13)/(16) on b: its disturbance is this site's
+                    for vid, demand in overrides.items():
+                        if vid in state and (before is None or before.get(vid) != demand):
                             state[vid].cause = site.index
                 if commands:
                     apply(self.session, commands)
@@ -264,10 +269,12 @@ class HovController:
         session, lanes, lineup = self.session, self._av_lanes, self.lineup
         counts = session.lane_counts(lanes)
         entered = tuple(map(session.lane_ids, self._entry_lanes))
+        exited = tuple(map(session.lane_ids, self._exit_lanes)) if self._exit_lanes else ()
         if (
             not self._skip_settled
             or self._lineup_may_change
             or entered != self._entered
+            or exited != self._exited
             or sum(counts) != len(lineup.ids)
             or self._merging()
             or self.acc.leaving
@@ -277,7 +284,7 @@ class HovController:
                 ids, counts = session.lane_vehicles_in_order(lanes)
         else:
             ids = lineup.ids
-        self._entered = entered
+        self._entered, self._exited = entered, exited
         if ids != lineup.ids:
             self._admit(ids)
             lineup.realign(ids, self._ramp_state)
@@ -361,10 +368,12 @@ class HovController:
                 self.leavers += 1
         if self.acc.leaving and round(self.session.time() / self.dt) % self._every == 0:
             for vid, side in self._leave_lane.items():  # asked again every tick: SUMO changes when it is safe
+                if not side:  # not known on a junction's internal lane: asked again on the next lane
+                    side = self._leave_lane[vid] = self.session.exit_side(vid, self.leave_decel)[0]
                 self.session.request_lane_change(vid, side, self.timing.dt * self._every)
 
     def _check_leavers(self, view: LaneView) -> None:
-        """A leaving AV still on the AV lane where it would have to brake harder than d_max / 2
+        """A leaving AV still on the AV lane where it would have to brake harder than d_max
         to stop D before the end of its last lane stops the run: SUMO found no gap for it, and
         stopping it on the AV lane would endanger the AVs behind it (docs/PLUGIN.md)."""
         index, p = view.index, self.p

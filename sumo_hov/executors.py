@@ -38,10 +38,13 @@ def run_in_subprocess(spec: dict[str, Any], timeout_s: float) -> dict[str, Any]:
     leaves them there, and the next start of the sweep clears them)."""
     started = time.perf_counter()
     tmp = Path(spec["out"]).parent / TMP_DIR
-    tmp.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, dir=tmp) as fh:
-        json.dump(spec, fh)
-        spec_path = fh.name
+    try:
+        tmp.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, dir=tmp) as fh:
+            json.dump(spec, fh)
+            spec_path = fh.name
+    except OSError as err:  # e.g. a Dask worker that does not see the sweep's folder
+        return failed_row(spec, f"cannot write the run's spec in {tmp}: {err.strerror or err}", 0.0)
     row_path = spec_path + ".row"
     try:
         cmd, env = worker_command(spec_path, row_path)

@@ -301,6 +301,12 @@ class Session:
                 entered.update(link[0] for link in self._api.lane.getLinks(lane) if link[0] in path)
         return tuple(lane for lane in lanes if lane in entered)
 
+    def exit_lanes(self, lanes: tuple[str, ...]) -> tuple[str, ...]:
+        """Those of ``lanes`` from which a vehicle can drive onto a lane that is not one of
+        them (the AV lane's downstream end, a direct exit)."""
+        path = set(lanes)
+        return tuple(lane for lane in lanes if any(link[0] not in path for link in self._api.lane.getLinks(lane)))
+
     def position(self, vid: str) -> float:
         """Lane position of the front bumper [m] (libsumo: a direct getter, in-process and
         cheaper than subscriptions; TraCI: the subscription made by :meth:`take_control`,

@@ -132,11 +132,15 @@ def _is_seed(key: str) -> bool:
 def _check_grid(grid: Any, where: str) -> dict[str, list[Any]]:
     if not isinstance(grid, dict) or not grid:
         raise ConfigError(f"{where}: [grid] must be a table with at least one key")
+    seen: dict[tuple[str, str], str] = {}
     for key, values in grid.items():
         try:
-            resolve_key(key)
+            resolved = resolve_key(key)
         except ConfigError as err:
             raise ConfigError(f"{where}: grid.{err}") from None
+        if resolved in seen:
+            raise ConfigError(f"{where}: grid.{key}: the same key as grid.{seen[resolved]}")
+        seen[resolved] = key
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{where}: grid.{key}: expected a non-empty list of values")
     return grid

@@ -33,6 +33,9 @@ class _Skip:
     vid: str
     window: tuple[str, ...]
     first: bool
+    last: bool
+    """Whether the window ended with the lane's last vehicle (a vehicle appearing ahead of it
+    would form pairs the skip did not see)."""
     watched: frozenset[int]
 
 
@@ -74,7 +77,7 @@ class ReleaseScan:
         if skip is not None:
             i0 = self._still(view, skip, vid)
             if i0 is not None:
-                self._skip = _Skip(skip.ticks - 1, vid, skip.window, skip.first, skip.watched)
+                self._skip = _Skip(skip.ticks - 1, vid, skip.window, skip.first, skip.last, skip.watched)
                 return self._named(view, i0, self._among(view, i0, skip))
             self._skip = None
         i0, xs, vs = self._window(view)
@@ -94,7 +97,7 @@ class ReleaseScan:
             ahead = min(ahead, WINDOW_MARGIN - 0.01)  # vehicles upstream of the window
             ticks = int(min(ahead / self._tick_advance, 1e9))
             if ticks > 0:
-                self._skip = _Skip(ticks, vid, view.ids[i0 : i0 + n], i0 == 0, watched)
+                self._skip = _Skip(ticks, vid, view.ids[i0 : i0 + n], i0 == 0, i0 + n == len(view.ids), watched)
         return self._named(view, i0, pair)
 
     def _window(self, view) -> tuple[int, list[float], list[float]]:
@@ -122,7 +125,10 @@ class ReleaseScan:
         if skip.ticks <= 0 or skip.vid != vid or not skip.window:
             return None
         i0 = view.index.get(skip.window[0])
-        if i0 is None or (skip.first and i0 != 0) or view.ids[i0 : i0 + len(skip.window)] != skip.window:
+        n = len(skip.window)
+        if i0 is None or (skip.first and i0 != 0) or view.ids[i0 : i0 + n] != skip.window:
+            return None
+        if skip.last and i0 + n != len(view.ids):
             return None
         if not self._active(view, i0, len(skip.window)) <= skip.watched:
             return None

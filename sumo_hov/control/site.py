@@ -30,7 +30,7 @@ from sumo_hov.merge import (
     ramp_limits_bind,
     region_decision,
 )
-from sumo_hov.site import MergeSite
+from sumo_hov.site import MergeSite, SiteError
 
 _WAITING, _APPROACH = Phase.WAITING, Phase.APPROACH  # module constants: the per-step path avoids Enum lookups
 _NO_COMMANDS: list[Command] = []  # returned by idle ticks: never appended to
@@ -78,7 +78,10 @@ class SiteLogic:
         if site.speed_limits:
             limits = SpeedLimits(tuple(site.speed_limits), p.d_max)
             if ramp_limits_bind(site.hold_x, site.merge_length, p, limits):
-                self.limits, arrival = limits, limited_arrival(site.hold_x, p, limits)
+                try:
+                    self.limits, arrival = limits, limited_arrival(site.hold_x, p, limits)
+                except ValueError as err:  # a lane limited to 0 m/s: m never arrives
+                    raise SiteError(f"site {site.name!r}: {err}") from None
         self.arrival = arrival if arrival is not None else Arrival.paper(site.hold_x, p)
         """What the release rule predicts for m (T_m, v_m0 of Eqs. 10-11)."""
         self.release = ReleaseScan(

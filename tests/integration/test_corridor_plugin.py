@@ -216,3 +216,22 @@ def test_vtypes_missing_from_the_simulation_or_the_lists_give_errors_that_say_wh
     api.vehicle.add("other", "r_other", typeID="cav_other", departLane=av_lanes[0].rpartition("_")[2], departSpeed="38")
     with pytest.raises(ControlError, match="'other' of vType 'cav_other' is on the AV lane.*av_types.*ramp_types"):
         _run(api, ctrl, 10.0)
+
+
+def test_the_line_up_stays_exact_when_avs_join_by_lane_change_and_drive_off_the_av_lanes_end(sim):
+    """The AV lane given ends mid-corridor (AVs drive off it, handed back) and AVs change onto it
+    from the general lanes: at every step the controller's line-up is SUMO's (a join and a
+    drive-off in one step once hid each other; found in review)."""
+    spec = CorridorSpec(ramps=1, general_lanes=2, avs_on_general=True, downstream=1500.0)
+    api = sim(spec, 600.0, general_av_veh_h=900.0, general_veh_h=600.0)
+    av_lanes = corridors.lane_ids(spec)["av_lanes"][:-1]
+    ctrl = attach(api, av_lanes, corridors.site_specs(spec), av_types=("cav",))
+    stale = []
+
+    def check(api):
+        actual = {v for lane in ctrl._av_lanes for v in api.lane.getLastStepVehicleIDs(lane)}
+        if actual != set(ctrl.lineup.ids):
+            stale.append(api.simulation.getTime())
+
+    assert _run(api, ctrl, 600.0, check) == 0
+    assert stale == [] and ctrl.joined > 10 and ctrl.handed_back > 50

@@ -4,6 +4,7 @@ share a folder; workers import the package the parent imported; leftovers are cl
 
 import json
 import os
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -26,6 +27,7 @@ SWEEP_CASES = {
     "grid_over_seed": ("[grid]\nseed = [1, 2, 3]\n", "grid.seed"),
     "seed_in_set": ("[set]\nseed = 3\n[grid]\nt_v = [1.0]\n", "set.seed"),
     "duplicate_points": ("[grid]\nt_v = [1.0, 1.0]\n", "same scenario"),
+    "one_key_twice": ("[grid]\nt_v = [1.0]\nmodel.t_v = [2.0]\n", "the same key"),
     "huge_value": ('[grid]\nt_v = ["' + "x" * 1_000_000 + '"]\n', "model.t_v"),
 }
 
@@ -82,14 +84,14 @@ def test_a_second_sweep_on_the_same_folder_is_refused_while_the_first_runs(here)
     out.mkdir()
     holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
-        (out / ".lock").write_text(str(holder.pid))
+        (out / ".lock").write_text(f"{socket.gethostname()}:{holder.pid}")
         with pytest.raises(ConfigError, match=f"in use by PID {holder.pid}"), SweepLock(out):
             pass
     finally:
         holder.kill()
         holder.wait()
     with SweepLock(out):  # the holder is gone: its lock is taken over
-        assert (out / ".lock").read_text() == str(os.getpid())
+        assert (out / ".lock").read_text() == f"{socket.gethostname()}:{os.getpid()}"
     assert not (out / ".lock").exists()
 
 

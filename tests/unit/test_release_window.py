@@ -93,3 +93,19 @@ def test_the_skip_ahead_is_capped_by_the_window_margin():
     scan = ReleaseScan(s0, X_G, p, p.v_max * 0.1, edge=-s0)
     assert scan.find(view, "m") is None
     assert scan._skip is not None and scan._skip.ticks <= WINDOW_MARGIN / (p.v_max * 0.1)
+
+
+def test_a_vehicle_appearing_ahead_of_a_window_that_ended_the_lane_ends_the_skip():
+    """A settled platoon ends upstream of x = 0 (the window ends with the lane's last vehicle);
+    an AV then appears ahead of it: the pairs it forms were not seen, so the skip ends and the
+    scan gives the whole line-up's pair (found in review)."""
+    p = ModelParams()
+    s0 = 5000.0
+    xs = list(np.arange(s0 - 2000.0, s0 - 199.0, p.h * p.v_max + p.D))
+    scan = ReleaseScan(s0, X_G, p, p.v_max * 0.1, edge=-s0)
+    assert scan.find(View(xs, [p.v_max] * len(xs), active=set()), "m") is None and scan._skip is not None
+    xs2, vs2 = [x + 3.8 for x in xs] + [s0 - 100.0], [p.v_max] * len(xs) + [5.0]
+    view = View(xs2, vs2, active={f"v{len(xs)}"})
+    pair = release_pair([x - s0 for x in xs2], vs2, X_G, p, edge=-s0)
+    expected = None if pair is None else (view.ids[pair], view.ids[pair + 1] if pair + 1 < len(xs2) else None)
+    assert expected is not None and scan.find(view, "m") == expected
