@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from sumo_hov.config import ConfigError, Scenario
-from sumo_hov.executors import TMP_DIR, dask_executor, failed_row, local_executor, run_in_subprocess
+from sumo_hov.executors import TMP_DIR, dask_executor, failed_row, local_executor, run_in_subprocess, stop_orphans
 from sumo_hov.sweep import SWEEP_KEYS, VARIANT, RunSpec, Sweep, derive_seeds, load_sweep, run_id
 from sumo_hov.tables import METRICS, RESULTS, ROWS, SUMMARY, load_rows, summarise, write_row, write_tables
 
@@ -188,7 +188,8 @@ def run_sweep(
 
 def _run_locked(sweep, out, jobs, dask, dask_local, keep_files, retry_failed, csv, progress) -> dict[str, Any]:
     tmp = out / "runs" / TMP_DIR
-    if tmp.is_dir():  # specs and rows of runs a killed sweep had in flight
+    if tmp.is_dir():  # a killed sweep's runs in flight: their workers stopped, their files cleared
+        stop_orphans(tmp)
         for leftover in tmp.iterdir():
             leftover.unlink(missing_ok=True)
     (out / SWEEP_COPY).write_text(sweep.source or "", encoding="utf-8")

@@ -45,21 +45,50 @@ def run_in_subprocess(spec: dict[str, Any], timeout_s: float) -> dict[str, Any]:
             spec_path = fh.name
     except OSError as err:  # e.g. a Dask worker that does not see the sweep's folder
         return failed_row(spec, f"cannot write the run's spec in {tmp}: {err.strerror or err}", 0.0)
-    row_path = spec_path + ".row"
+    row_path, pid_path = spec_path + ".row", spec_path + ".pid"
+    proc = None
     try:
         cmd, env = worker_command(spec_path, row_path)
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, env=env)
+        # its own session, its PID beside its spec: a restart after this sweep was killed stops it
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                                start_new_session=True)  # fmt: skip
+        Path(pid_path).write_text(str(proc.pid))
+        stdout, stderr = proc.communicate(timeout=timeout_s)
         if os.path.exists(row_path):
             with open(row_path, encoding="utf-8") as fh:
                 return json.load(fh)
-        error = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [f"exit code {proc.returncode}"]
+        error = (stderr or stdout).strip().splitlines()[-1:] or [f"exit code {proc.returncode}"]
         return failed_row(spec, f"worker died: {error[0]}", time.perf_counter() - started)
     except subprocess.TimeoutExpired:
         return failed_row(spec, f"time limit of {timeout_s:.0f} s exceeded", time.perf_counter() - started)
     finally:
-        for p in (spec_path, row_path):
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        for p in (spec_path, row_path, pid_path):
             if os.path.exists(p):
                 os.unlink(p)
+
+
+def stop_orphans(tmp: Path) -> int:
+    """Stop the workers a killed sweep left running (their PIDs are in ``tmp``; only processes
+    that are sumo-hov workers are stopped, so a reused PID is left alone); return how many."""
+    import signal
+
+    stopped = 0
+    for pid_file in tmp.glob("*.pid"):
+        try:
+            pid = int(pid_file.read_text().strip())
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except (OSError, ValueError):
+            continue
+        if b"sumo_hov.worker" in cmdline:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+                stopped += 1
+            except OSError:
+                pass
+    return stopped
 
 
 def failed_row(spec: dict[str, Any], error: str, wall: float) -> dict[str, Any]:

@@ -180,3 +180,29 @@ def test_plot_and_report_on_a_damaged_sweep_folder_are_exit_2_with_one_line(fini
     assert main([command, str(folder)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(folder) in err
+
+
+def test_a_restart_stops_the_workers_a_killed_sweep_left_running_and_only_those(tmp_path):
+    """A worker of a killed sweep would run its run again beside the restart's: it is stopped;
+    a process that merely reuses a recorded PID is not (review)."""
+    import time
+
+    from sumo_hov.executors import stop_orphans
+
+    tmp = tmp_path / TMP_DIR
+    tmp.mkdir()
+    sleep = "import time; time.sleep(60)"
+    orphan = subprocess.Popen([sys.executable, "-c", sleep, "sumo_hov.worker"], start_new_session=True)
+    other = subprocess.Popen([sys.executable, "-c", sleep], start_new_session=True)
+    try:
+        (tmp / "a.json.pid").write_text(str(orphan.pid))
+        (tmp / "b.json.pid").write_text(str(other.pid))
+        assert stop_orphans(tmp) == 1
+        deadline = time.time() + 10
+        while orphan.poll() is None and time.time() < deadline:
+            time.sleep(0.05)
+        assert orphan.poll() is not None and other.poll() is None
+    finally:
+        for proc in (orphan, other):
+            proc.kill()
+            proc.wait()
