@@ -129,15 +129,20 @@ def _is_seed(key: str) -> bool:
         return False
 
 
+def _resolved(key: str, where: str) -> tuple[str, str]:
+    """``resolve_key``, its error prefixed with where the key stands (``FILE: grid``)."""
+    try:
+        return resolve_key(key)
+    except ConfigError as err:
+        raise ConfigError(f"{where}.{err}") from None
+
+
 def _check_grid(grid: Any, where: str) -> dict[str, list[Any]]:
     if not isinstance(grid, dict) or not grid:
         raise ConfigError(f"{where}: [grid] must be a table with at least one key")
     seen: dict[tuple[str, str], str] = {}
     for key, values in grid.items():
-        try:
-            resolved = resolve_key(key)
-        except ConfigError as err:
-            raise ConfigError(f"{where}: grid.{err}") from None
+        resolved = _resolved(key, f"{where}: grid")
         if resolved in seen:
             raise ConfigError(f"{where}: grid.{key}: the same key as grid.{seen[resolved]}")
         seen[resolved] = key
@@ -152,11 +157,7 @@ def _check_variants(variants: Any, grid: dict[str, list[Any]], where: str) -> di
     grid_keys = {resolve_key(k) for k in grid}
     for name, over in variants.items():
         for key in over:
-            try:
-                resolved = resolve_key(key)
-            except ConfigError as err:
-                raise ConfigError(f"{where}: variants.{name}.{err}") from None
-            if resolved in grid_keys:
+            if _resolved(key, f"{where}: variants.{name}") in grid_keys:
                 raise ConfigError(f"{where}: variants.{name}.{key}: also a grid key")
     return variants
 
