@@ -35,6 +35,7 @@ from typing import Any
 
 from sumo_hov.config import ConfigError, Scenario
 from sumo_hov.executors import TMP_DIR, dask_executor, failed_row, local_executor, run_in_subprocess, stop_orphans
+from sumo_hov.files import OutputError
 from sumo_hov.sweep import SWEEP_KEYS, VARIANT, RunSpec, Sweep, derive_seeds, load_sweep, run_id
 from sumo_hov.tables import METRICS, RESULTS, ROWS, SUMMARY, load_rows, summarise, write_row, write_tables
 
@@ -181,12 +182,19 @@ def run_sweep(
         raise ConfigError(f"--jobs: expected a whole number >= 1, got {jobs}")
     if dask:
         check_dask_address(dask)
+    execute = (  # a scheduler that cannot be reached fails here, before anything is written
+        dask_executor(None)
+        if dask_local
+        else dask_executor(dask)
+        if dask
+        else local_executor(jobs or os.cpu_count() or 1)
+    )
     out.mkdir(parents=True, exist_ok=True)
     with SweepLock(out):
-        return _run_locked(sweep, out, jobs, dask, dask_local, keep_files, retry_failed, csv, progress)
+        return _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress)
 
 
-def _run_locked(sweep, out, jobs, dask, dask_local, keep_files, retry_failed, csv, progress) -> dict[str, Any]:
+def _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress) -> dict[str, Any]:
     tmp = out / "runs" / TMP_DIR
     if tmp.is_dir():  # a killed sweep's runs in flight: their workers stopped, their files cleared
         stop_orphans(tmp)
@@ -196,13 +204,6 @@ def _run_locked(sweep, out, jobs, dask, dask_local, keep_files, retry_failed, cs
     todo, kept = pending(sweep, out, retry_failed)
     specs = [_spec(run, out, keep_files) for run in todo]
     timeout = sweep.timeout_s or max(600.0, 20 * expected_run_s(sweep.base.with_values(sweep.fixed)))
-    execute = (
-        dask_executor(None)
-        if dask_local
-        else dask_executor(dask)
-        if dask
-        else local_executor(jobs or os.cpu_count() or 1)
-    )
     bar = None
     if progress and specs:
         from tqdm import tqdm
@@ -210,8 +211,13 @@ def _run_locked(sweep, out, jobs, dask, dask_local, keep_files, retry_failed, cs
         bar = tqdm(total=len(specs) + kept, initial=kept, unit="run", desc=sweep.name)
     failed = 0
     try:
-        for row in execute(specs, timeout) if specs else ():
-            write_row(out, row)
+        for row in execute(specs, timeout):
+            try:
+                write_row(out, row)
+            except OSError as err:
+                raise OutputError(f"cannot write the row of run {row['run_id']} into {out / ROWS}: "
+                                  f"{err.strerror or err}; the rows written before are whole, and a "
+                                  "restart runs the rest") from None  # fmt: skip
             failed += row["status"] != "done"
             if bar is not None:
                 bar.set_postfix(failed=failed)
@@ -219,5 +225,9 @@ def _run_locked(sweep, out, jobs, dask, dask_local, keep_files, retry_failed, cs
     finally:
         if bar is not None:
             bar.close()
-    results = write_tables(sweep, out, csv=csv)
+    try:
+        results = write_tables(sweep, out, csv=csv)
+    except OSError as err:
+        raise OutputError(f"cannot write the tables into {out}: {err.strerror or err}; every run's row is "
+                          "kept in rows/, and a restart writes the tables") from None  # fmt: skip
     return {"runs": len(results), "ran": len(specs), "kept": kept, "failed": int((results["status"] != "done").sum())}

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -67,17 +68,19 @@ def _check_run_out(path: Path) -> None:
 
 
 def _check_out(path: Path) -> None:
-    """Fail early if ``path`` cannot become an output folder (trying it, as root ignores modes)."""
+    """Fail early if ``path`` cannot become an output folder: a file is created and removed in
+    its nearest existing folder (trying, as root ignores modes); nothing is left or created."""
+    import tempfile
+
     probe = path
     while not probe.exists():
         probe = probe.parent
     if not probe.is_dir():
         raise ConfigError(f"--out {path}: {probe} is not a directory")
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        test = path / ".sumo-hov-write-test"
-        test.write_text("")
-        test.unlink()
+        fd, test = tempfile.mkstemp(prefix=".sumo-hov-write-test", dir=probe)
+        os.close(fd)
+        os.unlink(test)
     except OSError as err:
         raise ConfigError(f"--out {path}: cannot write there ({err.strerror or err})") from None
 
@@ -348,6 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from sumo_hov.executors import ClusterError
+    from sumo_hov.files import OutputError
     from sumo_hov.network import NetconvertError
     from sumo_hov.sim import SumoError
 
@@ -363,6 +368,12 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILURE
     except SumoError as err:
         print(f"sumo-hov: simulation stage failed: {err}", file=sys.stderr)
+        return EXIT_FAILURE
+    except ClusterError as err:
+        print(f"sumo-hov: cluster stage failed: {err}", file=sys.stderr)
+        return EXIT_FAILURE
+    except OutputError as err:
+        print(f"sumo-hov: writing the output failed: {err}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print("sumo-hov: interrupted", file=sys.stderr)

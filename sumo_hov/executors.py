@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -14,9 +15,12 @@ from pathlib import Path
 from typing import Any
 
 from sumo_hov.config import ConfigError
+from sumo_hov.files import exit_status
 
 TMP_DIR = ".tmp"
-"""Folder, beside the run folders of a sweep, of the specs and rows of the runs in flight."""
+"""Folder, beside the run folders of a sweep, of the specs, rows and locks of the runs in flight."""
+PARENT_ENV = "SUMO_HOV_PARENT_PID"
+"""The PID a worker watches: when that process is gone, the worker stops (sumo_hov.worker)."""
 
 
 def worker_command(spec_path: str, row_path: str) -> tuple[list[str], dict[str, str]]:
@@ -28,7 +32,13 @@ def worker_command(spec_path: str, row_path: str) -> tuple[list[str], dict[str, 
     root = str(Path(sumo_hov.__file__).resolve().parent.parent)
     env = dict(os.environ)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env[PARENT_ENV] = str(os.getpid())
     return [sys.executable, "-P", "-m", "sumo_hov.worker", spec_path, row_path], env
+
+
+def run_lock_path(out: Path) -> Path:
+    """The lock a worker holds on run folder ``out`` while it runs (sumo_hov.worker.RunLock)."""
+    return out.parent / TMP_DIR / f"{out.name}.lock"
 
 
 def run_in_subprocess(spec: dict[str, Any], timeout_s: float) -> dict[str, Any]:
@@ -57,32 +67,48 @@ def run_in_subprocess(spec: dict[str, Any], timeout_s: float) -> dict[str, Any]:
         if os.path.exists(row_path):
             with open(row_path, encoding="utf-8") as fh:
                 return json.load(fh)
-        error = (stderr or stdout).strip().splitlines()[-1:] or [f"exit code {proc.returncode}"]
-        return failed_row(spec, f"worker died: {error[0]}", time.perf_counter() - started)
+        return failed_row(spec, death_cause(proc.returncode, stderr or stdout), time.perf_counter() - started)
     except subprocess.TimeoutExpired:
         return failed_row(spec, f"time limit of {timeout_s:.0f} s exceeded", time.perf_counter() - started)
     finally:
         if proc is not None and proc.poll() is None:
             proc.kill()
             proc.communicate()
+        lock = run_lock_path(Path(spec["out"]))
+        if proc is not None and lock.exists() and lock.read_text().strip() == str(proc.pid):
+            lock.unlink(missing_ok=True)  # the lock of a worker that was killed
         for p in (spec_path, row_path, pid_path):
             if os.path.exists(p):
                 os.unlink(p)
 
 
+def death_cause(returncode: int, output: str) -> str:
+    """Why a worker ended without a row: the signal that killed it (SIGSEGV in SUMO, SIGKILL by
+    the out-of-memory killer or a user), else its last line of output or its exit code."""
+    if returncode < 0:
+        return f"worker {exit_status(returncode)}"
+    last = output.strip().splitlines()[-1:] or [exit_status(returncode)]
+    return f"worker died: {last[0][:200]}"
+
+
+def is_worker(pid: int) -> bool:
+    """Whether ``pid`` is a live sumo-hov sweep worker (not another process reusing the PID)."""
+    try:
+        return b"sumo_hov.worker" in Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return False
+
+
 def stop_orphans(tmp: Path) -> int:
     """Stop the workers a killed sweep left running (their PIDs are in ``tmp``; only processes
     that are sumo-hov workers are stopped, so a reused PID is left alone); return how many."""
-    import signal
-
     stopped = 0
     for pid_file in tmp.glob("*.pid"):
         try:
             pid = int(pid_file.read_text().strip())
-            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
         except (OSError, ValueError):
             continue
-        if b"sumo_hov.worker" in cmdline:
+        if is_worker(pid):
             try:
                 os.killpg(pid, signal.SIGKILL)
                 stopped += 1
@@ -112,22 +138,58 @@ def local_executor(jobs: int) -> Callable[[list[dict], float], Iterable[dict]]:
     return execute
 
 
+class ClusterError(RuntimeError):
+    """The Dask scheduler cannot be reached, or was lost during a sweep (exit 1; the rows
+    written so far are kept and a restart runs the rest)."""
+
+
+CONNECT_TIMEOUT_S = 10.0
+"""How long a sweep tries to reach a Dask scheduler before it fails."""
+
+
 def dask_executor(address: str | None) -> Callable[[list[dict], float], Iterable[dict]]:
+    """Runs as Dask tasks. With an ``address``, the scheduler is reached now (a ClusterError
+    if it cannot be, before anything is written); without one, a local cluster is started when
+    the runs start. A run whose task killed its Dask workers (Dask gives up after
+    ``distributed.scheduler.allowed-failures`` retries on other workers) is a failed row; a
+    lost scheduler stops the sweep with a ClusterError."""
     try:
         from dask.distributed import Client, LocalCluster, as_completed
+        from distributed import KilledWorker
     except ImportError:
         raise ConfigError('--dask needs Dask: pip install "sumo-hov[dask]"') from None
 
+    client = None
+    if address is not None:
+        try:
+            client = Client(address, timeout=f"{CONNECT_TIMEOUT_S:g}s")
+        except (OSError, TimeoutError) as err:
+            raise ClusterError(
+                f"cannot reach the Dask scheduler at {address[:80]} within {CONNECT_TIMEOUT_S:g} s "
+                f"({type(err).__name__}); nothing was run"
+            ) from None
+
     def execute(specs: list[dict], timeout_s: float) -> Iterable[dict]:
+        nonlocal client
         cluster = None
-        if address is None:
+        if not specs:
+            if client is not None:
+                client.close()
+            return
+        if client is None:
             cluster = LocalCluster(n_workers=max(2, min(os.cpu_count() or 2, len(specs))), threads_per_worker=1,
                                    processes=True, dashboard_address=None)  # fmt: skip
-        client = Client(cluster if cluster is not None else address)
+            client = Client(cluster)
         try:
-            futures = [client.submit(run_in_subprocess, spec, timeout_s, pure=False) for spec in specs]
+            futures = {client.submit(run_in_subprocess, spec, timeout_s, pure=False): spec for spec in specs}
             for fut in as_completed(futures):
-                yield fut.result()
+                try:
+                    yield fut.result()
+                except KilledWorker as err:
+                    yield failed_row(futures[fut], f"Dask gave up on the run: {err}"[:300], 0.0)
+                except (OSError, TimeoutError) as err:
+                    raise ClusterError(f"lost the Dask scheduler during the sweep ({type(err).__name__}: "
+                                       f"{str(err)[:120]}); rows written so far are kept") from None  # fmt: skip
         finally:
             client.close()
             if cluster is not None:

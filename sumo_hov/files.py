@@ -31,6 +31,29 @@ def write_json_atomic(path: Path, data: Any) -> None:
     write_text_atomic(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
+_SIGNAL_CAUSES = {"SIGXFSZ": "a file outgrew the file-size limit", "SIGKILL": "killed by a user or out of memory"}
+
+
+def exit_status(returncode: int) -> str:
+    """A child process's end in words: ``exit code N``, or the signal that killed it (and the
+    likely cause of the common ones)."""
+    if returncode >= 0:
+        return f"exit code {returncode}"
+    import signal
+
+    try:
+        name = signal.Signals(-returncode).name
+    except ValueError:
+        return f"killed by signal {-returncode}"
+    cause = _SIGNAL_CAUSES.get(name)
+    return f"killed by {name}" + (f" ({cause})" if cause else "")
+
+
+class OutputError(RuntimeError):
+    """An output could not be written (a full disk, a quota, a file-size limit): exit 1. What
+    was written before is whole (every write is atomic) and a restart goes on from it."""
+
+
 class IncompleteRunError(RuntimeError):
     """A run folder was asked for its result but holds no complete run."""
 

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
 from sumo_hov.config import Geometry
+from sumo_hov.files import exit_status
 
 if TYPE_CHECKING:
     from sumo_hov.site import MergeSite
@@ -186,7 +187,7 @@ def build_network(spec: NetworkSpec, folder: Path) -> Path:
     except OSError as err:
         raise NetconvertError(f"netconvert could not be started: {err}") from err
     if proc.returncode != 0 or not net.exists():
-        raise NetconvertError(f"netconvert failed (exit {proc.returncode}): {proc.stderr.strip()}")
+        raise NetconvertError(f"netconvert failed ({exit_status(proc.returncode)}): {proc.stderr.strip()}")
     text = net.read_text(encoding="utf-8")
     sources = ", ".join(PLAIN_FILES)
     header = f"<!-- built by sumo-hov from {quoteattr(sources)[1:-1]} with netconvert -->\n"

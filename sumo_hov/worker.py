@@ -3,31 +3,99 @@
 Reads the run spec written by :mod:`sumo_hov.batch`, runs the scenario, and writes the
 row (metrics, or the error of a failed run) atomically to ROW.json. An interrupted run
 (Ctrl-C, SIGKILL) writes no row, so a restarted sweep runs it again.
+
+Two copies of a run never write its folder at once: the worker holds the run's lock
+(``runs/.tmp/<run_id>.lock``, its PID, created exclusively) for the whole run, and waits
+for a live holder to end; and a worker whose parent is gone (a Dask worker or a sweep
+killed under it, whose task is then run again elsewhere) stops itself within
+:data:`WATCH_S`, so the copy that waits for it is not delayed for long.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
+import threading
 import time
 from pathlib import Path
 
 from sumo_hov.batch import BULKY, failed_row, make_row
 from sumo_hov.config import scenario_from_mapping
+from sumo_hov.executors import PARENT_ENV, is_worker, run_lock_path
 from sumo_hov.files import write_text_atomic
 from sumo_hov.runner import run_scenario
 
+WATCH_S = 0.5
+"""How often a worker checks that its parent is still there."""
+LOCK_WAIT_S = 60.0
+"""How long a worker waits for another live copy of its run to end before it fails."""
+
+
+def watch_parent(parent: int, period: float = WATCH_S) -> None:
+    """Exit this process as soon as its parent is no longer ``parent`` (reparented: it died)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period)
+        os._exit(75)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
+class RunLock:
+    """The run folder's lock: one writer per run folder at a time (see the module doc)."""
+
+    def __init__(self, out: Path, wait_s: float = LOCK_WAIT_S):
+        self.path = run_lock_path(out)
+        self.wait_s = wait_s
+
+    def __enter__(self) -> RunLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        deadline = time.monotonic() + self.wait_s
+        while True:
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                holder = _holder(self.path)
+                if holder is None or not is_worker(holder):  # its holder is gone: taken over
+                    self.path.unlink(missing_ok=True)
+                    continue
+                if time.monotonic() > deadline:
+                    busy = f"run folder still in use by worker PID {holder} after {self.wait_s:.0f} s"
+                    raise RuntimeError(busy) from None
+                time.sleep(0.1)
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(str(os.getpid()))
+            return self
+
+    def __exit__(self, *exc) -> None:
+        if _holder(self.path) == os.getpid():
+            self.path.unlink(missing_ok=True)
+
+
+def _holder(path: Path) -> int | None:
+    try:
+        return int(path.read_text().strip())
+    except (OSError, ValueError):
+        return None
+
 
 def main(spec_path: str, row_path: str) -> None:
+    parent = os.environ.get(PARENT_ENV)
+    if parent and parent.isdigit():
+        watch_parent(int(parent))
     spec = json.loads(Path(spec_path).read_text(encoding="utf-8"))
     started = time.perf_counter()
     try:
         out = Path(spec["out"])
-        result = run_scenario(scenario_from_mapping(spec["scenario"]), out)
-        row = make_row(spec, result)
-        if not spec.get("keep_files"):
-            for name in BULKY:
-                (out / name).unlink(missing_ok=True)
+        with RunLock(out):
+            result = run_scenario(scenario_from_mapping(spec["scenario"]), out)
+            row = make_row(spec, result)
+            if not spec.get("keep_files"):
+                for name in BULKY:
+                    (out / name).unlink(missing_ok=True)
     except Exception as err:  # noqa: BLE001 - any failure of a run is recorded, the sweep goes on
         row = failed_row(spec, f"{type(err).__name__}: {err}", time.perf_counter() - started)
     write_text_atomic(Path(row_path), json.dumps(row))
