@@ -35,17 +35,20 @@ from typing import Any
 
 from sumo_hov.config import ConfigError, Scenario
 from sumo_hov.executors import TMP_DIR, dask_executor, failed_row, local_executor, run_in_subprocess, stop_orphans
-from sumo_hov.files import OutputError
+from sumo_hov.files import OutputError, write_text_atomic
 from sumo_hov.sweep import SWEEP_KEYS, VARIANT, RunSpec, Sweep, derive_seeds, load_sweep, run_id
 from sumo_hov.tables import METRICS, RESULTS, ROWS, SUMMARY, load_rows, summarise, write_row, write_tables
 
 __all__ = [
-    "BULKY", "METRICS", "RESULTS", "ROWS", "SUMMARY", "SWEEP_COPY", "SWEEP_KEYS", "VARIANT", "RunSpec", "Sweep",
+    "BULKY", "METRICS", "PLAN", "RESULTS", "ROWS", "SUMMARY", "SWEEP_COPY", "SWEEP_KEYS", "VARIANT", "RunSpec", "Sweep",
     "derive_seeds", "failed_row", "load_rows", "load_sweep", "make_row", "pending", "run_id", "run_in_subprocess",
     "run_sweep", "summarise", "write_row", "write_tables",
 ]  # fmt: skip
 
 SWEEP_COPY = "sweep.toml"
+PLAN = "plan.json"
+"""Every run the sweep will have (id and point), written when it starts: `plot` and `report`
+on a sweep that is still running or was stopped show what is done and list the rest."""
 BULKY = ("tripinfo.xml", "hov.rou.xml", "collisions.xml")
 """Run files deleted after the metrics are read unless the sweep keeps files."""
 
@@ -73,6 +76,16 @@ def _spec(run: RunSpec, out: Path, keep_files: bool) -> dict[str, Any]:
 def flat_params(scenario: Scenario) -> dict[str, Any]:
     """Every scenario value under its bare key (all bare keys are unique)."""
     return {key.split(".", 1)[1]: value for key, value in scenario.flat().items()}
+
+
+def write_plan(sweep: Sweep, out: Path) -> None:
+    """``plan.json``: the table keys, and each run's id and its values of them."""
+    keys = sweep.table_keys()
+    runs = []
+    for run in sweep.runs():
+        values = {**flat_params(run.scenario), VARIANT: run.variant}
+        runs.append({"run_id": run.run_id, "seed_index": run.seed_index, **{k: values[k] for k in keys}})
+    write_text_atomic(out / PLAN, json.dumps({"keys": keys, "seeds": sweep.seeds, "runs": runs}) + "\n")
 
 
 # --- the sweep -----------------------------------------------------------------------------
@@ -200,7 +213,11 @@ def _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress) ->
         stop_orphans(tmp)
         for leftover in tmp.iterdir():
             leftover.unlink(missing_ok=True)
-    (out / SWEEP_COPY).write_text(sweep.source or "", encoding="utf-8")
+    try:
+        write_text_atomic(out / SWEEP_COPY, sweep.source or "")
+        write_plan(sweep, out)
+    except OSError as err:
+        raise OutputError(f"cannot write {SWEEP_COPY} and {PLAN} into {out}: {err.strerror or err}") from None
     todo, kept = pending(sweep, out, retry_failed)
     specs = [_spec(run, out, keep_files) for run in todo]
     timeout = sweep.timeout_s or max(600.0, 20 * expected_run_s(sweep.base.with_values(sweep.fixed)))

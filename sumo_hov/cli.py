@@ -185,11 +185,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from sumo_hov.plots import plot_sweep_folder
+    from sumo_hov.plots import load_sweep_folder, plot_sweep_folder
 
     folder = Path(args.folder)
     for path in plot_sweep_folder(folder):
         print(path)
+    note = load_sweep_folder(folder).partial_note()
+    if note:
+        print(f"sumo-hov: {note}", file=sys.stderr)
     return 0
 
 

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -53,7 +54,7 @@ def plot_summary(
                     colour = "tab:blue" if metric == "a_tot" else "tab:red"
                 label = metric.replace("_s", "").replace("_per", "")
                 if series is not None:
-                    label = f"{label}, {series} = {value:g}"
+                    label = f"{label}, {series} = {_cell(value)}"
                 linestyle = "--" if metric == "d_tot" and series is not None else "-"
                 _errorbar(ax, group, x, metric, color=colour, linestyle=linestyle, label=label)
         ax.set_xlabel(plot_label(x))
@@ -74,55 +75,134 @@ def plot_summary(
     return paths
 
 
-def load_sweep_folder(folder: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict, list[str]]:
-    """The tables and the sweep file of a finished sweep folder, and the grid's column names;
-    a ConfigError (exit 2, one line) for a folder that is not one, is damaged, or has no
-    finished run."""
+@dataclass(frozen=True)
+class SweepFolder:
+    """What a sweep folder holds: the tables of its finished runs, its sweep file, the columns
+    that identify a point, and the runs not (yet) done."""
+
+    summary: pd.DataFrame
+    results: pd.DataFrame
+    sweep: dict
+    keys: list[str]
+    planned: int
+    """Runs the sweep will have (0: unknown, a folder written before plan.json existed)."""
+    missing: pd.DataFrame
+    """Per point with runs not done: its keys, ``done`` and ``planned`` seeds."""
+
+    def partial_note(self) -> str:
+        """One line saying what is not done yet, or "" for a complete sweep."""
+        if self.missing.empty:
+            return ""
+        done = int((self.results["status"] == "done").sum())
+        points = []
+        for _, row in self.missing.head(6).iterrows():
+            where = ", ".join(f"{k}={_cell(row[k])}" for k in self.keys)
+            points.append(f"{where or 'the point'}: {int(row['done'])} of {int(row['planned'])}")
+        more = f" and {len(self.missing) - 6} more points" if len(self.missing) > 6 else ""
+        return f"partial sweep: {done} of {self.planned} runs done; not done: {'; '.join(points)}{more}"
+
+
+def _cell(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def load_sweep_folder(folder: Path) -> SweepFolder:
+    """The tables and the sweep file of a sweep folder, finished or not; a ConfigError (exit
+    2, one line) for a folder that is not one, is damaged, or has no finished run.
+
+    A folder with ``plan.json`` is read from its row files (each run's, written when it ends),
+    so a sweep that is still running or was stopped shows what is done; an older folder from
+    its tables."""
     import tomllib
 
-    from sumo_hov.batch import RESULTS, SUMMARY, SWEEP_COPY
+    from sumo_hov.batch import PLAN, RESULTS, ROWS, SUMMARY, SWEEP_COPY
     from sumo_hov.config import ConfigError, resolve_key
     from sumo_hov.sweep import flatten
 
     folder = Path(folder)
-    for name in (SUMMARY, RESULTS, SWEEP_COPY):
+    if not (folder / SWEEP_COPY).is_file():
+        raise ConfigError(f"{folder}: no {SWEEP_COPY} here (run sumo-hov sweep into it first)")
+    try:
+        sweep = tomllib.loads((folder / SWEEP_COPY).read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{folder / SWEEP_COPY}: damaged ({type(err).__name__})") from None
+    if (folder / PLAN).is_file():
+        summary, results, keys, planned, missing = _from_rows(folder, folder / PLAN, folder / ROWS)
+    else:
+        summary, results = _read_tables(folder, (SUMMARY, RESULTS))
+        grid = sweep.get("grid", {})
+        keys = []
+        for key in flatten(grid) if isinstance(grid, dict) else {}:
+            try:
+                keys.append(resolve_key(key)[1])
+            except ConfigError:
+                keys.append(key)
+        planned, missing = 0, pd.DataFrame()
+    done = results[results["status"] == "done"] if "status" in results else results.iloc[:0]
+    if done.empty or any(k not in summary for k in keys):
+        raise ConfigError(f"{folder}: no finished run ({len(results)} failed or missing): nothing to show")
+    return SweepFolder(summary, results, sweep, keys, planned, missing)
+
+
+def _read_tables(folder: Path, names: tuple[str, ...]) -> list[pd.DataFrame]:
+    from sumo_hov.config import ConfigError
+
+    tables = []
+    for name in names:
         if not (folder / name).is_file():
             raise ConfigError(f"{folder}: no {name} here (run sumo-hov sweep into it first)")
-    tables = []
-    for name in (SUMMARY, RESULTS):
         try:
             tables.append(pd.read_parquet(folder / name))
         except Exception as err:  # noqa: BLE001 - pyarrow raises several types for a damaged file
             raise ConfigError(
                 f"{folder / name}: damaged ({type(err).__name__}); run the sweep again to rewrite it"
             ) from None
-    summary, results = tables
+    return tables
+
+
+def _from_rows(folder: Path, plan_file: Path, rows: Path):
+    """Results and summary of the planned runs that have a row, and the points still missing."""
+    import json
+
+    from sumo_hov.config import ConfigError
+    from sumo_hov.tables import load_rows, summarise
+
     try:
-        sweep = tomllib.loads((folder / SWEEP_COPY).read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise ConfigError(f"{folder / SWEEP_COPY}: damaged ({type(err).__name__})") from None
-    grid = sweep.get("grid", {})
-    keys = []
-    for key in flatten(grid) if isinstance(grid, dict) else {}:
-        try:
-            keys.append(resolve_key(key)[1])
-        except ConfigError:
-            keys.append(key)
-    done = results[results["status"] == "done"] if "status" in results else results.iloc[:0]
-    if done.empty or any(k not in summary for k in keys):
-        raise ConfigError(f"{folder}: no finished run ({len(results)} failed or missing): nothing to show")
-    return summary, results, sweep, keys
+        plan = json.loads(plan_file.read_text(encoding="utf-8"))
+        keys, runs = list(plan["keys"]), pd.DataFrame(plan["runs"])
+        if runs.empty or not {"run_id", *keys} <= set(runs):
+            raise ValueError("no runs")
+    except (ValueError, KeyError, TypeError) as err:
+        raise ConfigError(f"{plan_file}: damaged ({type(err).__name__})") from None
+    try:
+        results = load_rows(folder) if rows.is_dir() else pd.DataFrame()
+    except (ValueError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{rows}: a damaged row file ({type(err).__name__})") from None
+    if results.empty or "run_id" not in results:
+        results = pd.DataFrame(columns=["run_id", "status", "point", "seed_index", *keys])
+    results = results[results["run_id"].isin(set(runs["run_id"]))]
+    results = results.sort_values(["point", "seed_index"]).reset_index(drop=True)
+    summary = summarise(results, keys) if len(results) else pd.DataFrame()
+    done_ids = set(results.loc[results["status"] == "done", "run_id"])
+    runs["done"] = runs["run_id"].isin(done_ids)
+    per_point = runs.groupby(keys, sort=True, dropna=False)["done"].agg(["sum", "size"]).reset_index()
+    per_point = per_point.rename(columns={"sum": "done", "size": "planned"})
+    missing = per_point[per_point["done"] < per_point["planned"]].reset_index(drop=True)
+    return summary, results, keys, len(runs), missing
 
 
 def plot_sweep_folder(folder: Path) -> list[Path]:
-    """Draw the figure of the sweep results in ``folder`` (written by ``sumo-hov sweep``)."""
+    """Draw the figure of the sweep results in ``folder`` (written by ``sumo-hov sweep``);
+    of a partial sweep, what is done (the title says so; the rest is listed by the CLI)."""
     folder = Path(folder)
-    summary, results, sweep, grid_keys = load_sweep_folder(folder)
-    done = results[results["status"] == "done"]
-    seeds = int(summary["n"].max()) if len(summary) else 0
+    sf = load_sweep_folder(folder)
+    done = sf.results[sf.results["status"] == "done"]
+    seeds = int(sf.summary["n"].max()) if len(sf.summary) else 0
     t_max = sorted(done["duration"].unique().tolist()) if len(done) else []
     note = f"; {seeds} seeds x T_max {', '.join(f'{t:g}' for t in t_max)} s"
-    return plot_summary(summary, grid_keys, folder / "figures", sweep.get("figure", ""), note)
+    if not sf.missing.empty:
+        note += f"; PARTIAL: {len(done)} of {sf.planned} runs"
+    return plot_summary(sf.summary, sf.keys, folder / "figures", sf.sweep.get("figure", ""), note)
 
 
 REPORT_METRICS = tuple((m.key, m.short, ".1f" if m.fmt == "d" else m.fmt) for m in METRICS if m.report)
@@ -131,11 +211,12 @@ REPORT_METRICS = tuple((m.key, m.short, ".1f" if m.fmt == "d" else m.fmt) for m 
 
 def summary_markdown(folder: Path) -> str:
     """The summary of a sweep folder as a Markdown table: mean ± 95% CI per point."""
-    summary, _, _, keys = load_sweep_folder(Path(folder))
+    sf = load_sweep_folder(Path(folder))
+    summary, keys = sf.summary, sf.keys
     head = [*keys, "n", *(label for _, label, _ in REPORT_METRICS)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for _, row in summary.sort_values(keys).iterrows():
-        cells = [f"{row[k]:g}" for k in keys] + [f"{int(row['n'])}"]
+        cells = [_cell(row[k]) for k in keys] + [f"{int(row['n'])}"]
         for metric, _, fmt in REPORT_METRICS:
             mean, half = row.get(metric), row.get(f"{metric}_ci95")
             text = "n/a" if pd.isna(mean) else format(mean, fmt)
@@ -143,4 +224,5 @@ def summary_markdown(folder: Path) -> str:
                 text += f" ± {format(half, fmt)}"
             cells.append(text)
         lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    note = sf.partial_note()
+    return "\n".join(lines) + "\n" + (f"\n_{note}_\n" if note else "")

@@ -154,7 +154,9 @@ def test_plot_and_report_read_a_sweep_with_dotted_grid_keys(finished_sweep, caps
     assert any(p.suffix == ".png" for p in (finished_sweep / "figures").iterdir())
 
 
-@pytest.mark.parametrize("damage", ["truncated_summary", "missing_sweep_file", "all_failed", "not_a_sweep"])
+@pytest.mark.parametrize(
+    "damage", ["truncated_summary", "truncated_row", "damaged_plan", "missing_sweep_file", "all_failed", "not_a_sweep"]
+)
 @pytest.mark.parametrize("command", ["plot", "report"])
 def test_plot_and_report_on_a_damaged_sweep_folder_are_exit_2_with_one_line(finished_sweep, tmp_path, damage,
                                                                              command, capsys):  # fmt: skip
@@ -164,22 +166,53 @@ def test_plot_and_report_on_a_damaged_sweep_folder_are_exit_2_with_one_line(fini
 
     folder = tmp_path / "copy"
     shutil.copytree(finished_sweep, folder)
-    if damage == "truncated_summary":
+    rows = sorted((folder / "rows").glob("*.json"))
+    if damage == "truncated_summary":  # a folder of an older sumo-hov (no plan.json) is read from its tables
+        (folder / "plan.json").unlink()
         data = (folder / "summary.parquet").read_bytes()
         (folder / "summary.parquet").write_bytes(data[: len(data) // 2])
+    elif damage == "truncated_row":
+        rows[0].write_text(rows[0].read_text()[:40])
+    elif damage == "damaged_plan":
+        (folder / "plan.json").write_text('{"keys": ["t_v"], "runs": 3}')
     elif damage == "missing_sweep_file":
         (folder / "sweep.toml").unlink()
     elif damage == "all_failed":
+        for row in rows:
+            row.write_text(json.dumps({**json.loads(row.read_text()), "status": "failed"}))
         results = pd.read_parquet(folder / "results.parquet")
         results["status"] = "failed"
         results.to_parquet(folder / "results.parquet")
-        pd.DataFrame({"n": []}).to_parquet(folder / "summary.parquet")
     else:
         folder = tmp_path / "empty"
         folder.mkdir()
     assert main([command, str(folder)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(folder) in err
+
+
+@pytest.mark.parametrize("command", ["plot", "report"])
+def test_plot_and_report_on_a_partial_sweep_show_what_is_done_and_list_the_rest(finished_sweep, tmp_path, command,
+                                                                                capsys):  # fmt: skip
+    """A sweep still running or stopped (a row not yet written, the tables from before): what is
+    done is shown, and the points with runs missing are listed."""
+    import shutil
+
+    folder = tmp_path / "partial"
+    shutil.copytree(finished_sweep, folder)
+    (folder / "summary.parquet").unlink()
+    (folder / "results.parquet").unlink()
+    plan = json.loads((folder / "plan.json").read_text())
+    second = next(run["run_id"] for run in plan["runs"] if run["t_v"] == 2.0)
+    (folder / "rows" / f"{second}.json").unlink()
+    assert main([command, str(folder)]) == 0
+    out, err = capsys.readouterr()
+    note = "partial sweep: 1 of 2 runs done; not done: t_v=2: 0 of 1"
+    if command == "report":
+        lines = out.strip().splitlines()
+        assert [line.split("|")[1].strip() for line in lines[2:3]] == ["1"] and note in lines[-1]
+    else:
+        assert note in err and any(p.suffix == ".png" for p in (folder / "figures").iterdir())
 
 
 def test_a_restart_stops_the_workers_a_killed_sweep_left_running_and_only_those(tmp_path):
