@@ -27,7 +27,7 @@ from sumo_hov.config import ModelParams
 from sumo_hov.controller import ControlError, HovController
 from sumo_hov.merge import open_lane_releases, predict_arrival
 from sumo_hov.sim import Session
-from sumo_hov.site import MergeSite, SiteError, SiteSpec, resolve_sites
+from sumo_hov.site import MergeSite, SiteError, SiteSpec, check_ids, check_number, resolve_sites
 
 __all__ = ["ControlError", "SiteError", "SiteSpec", "SiteWarning", "MergeSite", "HovController", "attach"]
 
@@ -66,7 +66,17 @@ def attach(
             upstream to release onto an empty lane.
     """
     session = Session.attach(api, backend)
+    if params is not None and not isinstance(params, ModelParams):
+        raise SiteError(f"params: expected a ModelParams, got {type(params).__name__}")
     params = params or ModelParams()
+    check_ids(av_types, "av_types")
+    check_number(handback_distance, "handback_distance")
+    if handback_distance < 0:
+        raise SiteError(f"handback_distance: must be >= 0, got {handback_distance}")
+    step = session.step_length()
+    ratio = check_number(decision_interval, "decision_interval", positive=True) / step
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise SiteError(f"decision_interval: {decision_interval} s must be a whole multiple of SUMO's step ({step} s)")
     resolved = resolve_sites(api, av_lanes, sites)
     ramp_types = tuple(t for spec in sites for t in spec.ramp_types)
     check_types(session.vehicle_types(), av_types, sites)
@@ -85,7 +95,7 @@ def attach(
         session,
         resolved,
         params,
-        session.step_length(),
+        step,
         decision_interval,
         av_types=tuple(av_types) + ramp_types,
         handback_distance=handback_distance,

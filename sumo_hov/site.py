@@ -13,6 +13,7 @@ against a running simulation and returns :class:`MergeSite` objects for the cont
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -243,8 +244,64 @@ def _ramp_offsets(net: _Net, name: str, ramp_lanes: Sequence[str], accel: list[s
     return offsets
 
 
+def _show(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def check_ids(value, what: str, allow_empty: bool = False) -> tuple[str, ...]:
+    """A list of SUMO IDs (lanes, vTypes): a list or tuple of non-empty strings."""
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise SiteError(f"{what}: expected a list of IDs (strings), got {_show(value)}")
+    if not value and not allow_empty:
+        raise SiteError(f"{what}: expected at least one ID, got an empty list")
+    bad = [v for v in value if not isinstance(v, str) or not v]
+    if bad:
+        raise SiteError(f"{what}: every ID must be a non-empty string, got {_show(bad[0])}")
+    return tuple(value)
+
+
+def check_number(value, what: str, positive: bool = False) -> float:
+    """A finite real number (and > 0 when ``positive``)."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise SiteError(f"{what}: expected a finite number, got {_show(value)}")
+    if positive and value <= 0:
+        raise SiteError(f"{what}: must be > 0, got {_show(value)}")
+    return float(value)
+
+
+def _check_position(value, what: str) -> None:
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        raise SiteError(f"{what}: expected (lane ID, position [m]), got {_show(value)}")
+    check_ids(value[:1], what)
+    check_number(value[1], f"{what} position")
+
+
+def check_spec(spec) -> None:
+    """The types and ranges of a SiteSpec's fields, before any is looked up in the network."""
+    if not isinstance(spec, SiteSpec):
+        raise SiteError(f"sites: expected SiteSpec objects, got {_show(spec)}")
+    if not isinstance(spec.name, str) or not spec.name:
+        raise SiteError(f"site name: expected a non-empty string, got {_show(spec.name)}")
+    where = f"site {spec.name!r}"
+    check_ids(spec.ramp_lanes, f"{where}: ramp_lanes")
+    check_ids(spec.accel_lanes, f"{where}: accel_lanes")
+    _check_position(spec.merge_start, f"{where}: merge_start")
+    check_number(spec.merge_length, f"{where}: merge_length", positive=True)
+    if spec.hold is not None:
+        _check_position(spec.hold, f"{where}: hold")
+    if spec.hold_x is not None:
+        check_number(spec.hold_x, f"{where}: hold_x")
+    check_ids(spec.ramp_types, f"{where}: ramp_types")
+
+
 def resolve_sites(api, av_lanes: Sequence[str], specs: Sequence[SiteSpec]) -> list[MergeSite]:
     """Resolve every site of a corridor on one shared AV lane; errors name site and ID."""
+    check_ids(av_lanes, "av_lanes")
+    if isinstance(specs, str) or not isinstance(specs, Sequence) or not specs:
+        raise SiteError(f"sites: expected a non-empty list of SiteSpec, got {_show(specs)}")
+    for spec in specs:
+        check_spec(spec)
     names = [spec.name for spec in specs]
     if len(set(names)) != len(names):
         raise SiteError(f"site names must be unique, got {names}")
