@@ -353,6 +353,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_no_nul(args: argparse.Namespace) -> None:
+    """No argument holds a NUL byte (no file name can; the OS would refuse it mid-command)."""
+    for name, value in vars(args).items():
+        for item in value if isinstance(value, list) else [value]:
+            if isinstance(item, str) and "\0" in item:
+                raise ConfigError(f"{name.replace('_', '-')}: {item[:60]!r} holds a NUL byte")
+
+
 def main(argv: list[str] | None = None) -> int:
     from sumo_hov.executors import ClusterError
     from sumo_hov.files import OutputError
@@ -362,6 +370,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _check_no_nul(args)
         return args.func(args)
     except ConfigError as err:
         print(f"sumo-hov: error: {err}", file=sys.stderr)

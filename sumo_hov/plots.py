@@ -138,6 +138,11 @@ def load_sweep_folder(folder: Path) -> SweepFolder:
             except ConfigError:
                 keys.append(key)
         planned, missing = 0, pd.DataFrame()
+    needed = {"run_id", "status", "point", "seed_index", "duration", *keys}
+    if len(results) and not needed <= set(results):
+        where = folder / (ROWS if (folder / PLAN).is_file() else RESULTS)
+        lacking = ", ".join(sorted(needed - set(results))[:4])
+        raise ConfigError(f"{where}: damaged (no {lacking}); run the sweep again to rewrite it")
     done = results[results["status"] == "done"] if "status" in results else results.iloc[:0]
     if done.empty or any(k not in summary for k in keys):
         raise ConfigError(f"{folder}: no finished run ({len(results)} failed or missing): nothing to show")
@@ -181,6 +186,8 @@ def _from_rows(folder: Path, plan_file: Path, rows: Path):
     if results.empty or "run_id" not in results:
         results = pd.DataFrame(columns=["run_id", "status", "point", "seed_index", *keys])
     results = results[results["run_id"].isin(set(runs["run_id"]))]
+    if not {"status", "point", "seed_index", *keys} <= set(results):
+        return pd.DataFrame(), results, keys, len(runs), runs.iloc[:0]  # refused by the caller
     results = results.sort_values(["point", "seed_index"]).reset_index(drop=True)
     summary = summarise(results, keys) if len(results) else pd.DataFrame()
     done_ids = set(results.loc[results["status"] == "done", "run_id"])

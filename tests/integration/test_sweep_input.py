@@ -155,7 +155,16 @@ def test_plot_and_report_read_a_sweep_with_dotted_grid_keys(finished_sweep, caps
 
 
 @pytest.mark.parametrize(
-    "damage", ["truncated_summary", "truncated_row", "damaged_plan", "missing_sweep_file", "all_failed", "not_a_sweep"]
+    "damage",
+    [
+        "truncated_summary",
+        "truncated_row",
+        "row_missing_columns",
+        "damaged_plan",
+        "missing_sweep_file",
+        "all_failed",
+        "not_a_sweep",
+    ],  # fmt: skip
 )
 @pytest.mark.parametrize("command", ["plot", "report"])
 def test_plot_and_report_on_a_damaged_sweep_folder_are_exit_2_with_one_line(finished_sweep, tmp_path, damage,
@@ -173,6 +182,10 @@ def test_plot_and_report_on_a_damaged_sweep_folder_are_exit_2_with_one_line(fini
         (folder / "summary.parquet").write_bytes(data[: len(data) // 2])
     elif damage == "truncated_row":
         rows[0].write_text(rows[0].read_text()[:40])
+    elif damage == "row_missing_columns":
+        for row in rows:
+            data = json.loads(row.read_text())
+            row.write_text(json.dumps({"run_id": data["run_id"], "status": "done", "t_v": data["t_v"]}))
     elif damage == "damaged_plan":
         (folder / "plan.json").write_text('{"keys": ["t_v"], "runs": 3}')
     elif damage == "missing_sweep_file":

@@ -134,12 +134,18 @@ def test_sweep_on_any_sweep_file_exits_0_or_2_and_writes_nothing_on_2(text, tmp_
 
 
 @SETTINGS
-@given(files=st.dictionaries(st.sampled_from(["summary.parquet", "results.parquet", "sweep.toml"]),
-                             st.binary(max_size=300), max_size=3))  # fmt: skip
+@given(files=st.dictionaries(st.sampled_from(["summary.parquet", "results.parquet", "sweep.toml", "plan.json",
+                                              "rows/a.json"]),
+                             st.one_of(st.binary(max_size=300),
+                                       st.sampled_from([b'{"keys": ["t_v"], "runs": [{"run_id": "a", "t_v": 1}]}',
+                                                        b'{"run_id": "a", "status": "done", "t_v": "x"}',
+                                                        b"[grid]\nt_v = [1.0]\n", b"{}", b"[]"])),
+                             max_size=5))  # fmt: skip
 @pytest.mark.parametrize("command", ["plot", "report"])
 def test_plot_and_report_on_any_folder_exit_2_without_a_traceback(command, files, tmp_path, monkeypatch, capsys):
     folder = Path(tempfile.mkdtemp(dir=tmp_path))  # a fresh folder per example
     for name, data in files.items():
+        (folder / name).parent.mkdir(exist_ok=True)
         (folder / name).write_bytes(data)
     code, err = _run([command, str(folder)], monkeypatch, capsys, tmp_path)
     assert code == 2, err
