@@ -118,6 +118,8 @@ def check_dask_address(address: str) -> None:
     for scheme in _SCHEMES:
         if address.startswith(scheme):
             rest = address[len(scheme) :]
+            if scheme == "inproc://" and rest:  # an in-process address has no port
+                return
             break
     else:
         if "://" in address:

@@ -252,3 +252,12 @@ def test_a_restart_stops_the_workers_a_killed_sweep_left_running_and_only_those(
         for proc in (orphan, other):
             proc.kill()
             proc.wait()
+
+
+@pytest.mark.parametrize(
+    "address", ["tcp://127.0.0.1:8786", "127.0.0.1:8786", "tls://sched.example:8786", "inproc://10.0.0.1/4242/1"]
+)
+def test_every_address_form_dask_accepts_passes_the_check(address):
+    from sumo_hov.batch import check_dask_address
+
+    check_dask_address(address)  # raises ConfigError if refused
