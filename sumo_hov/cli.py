@@ -41,10 +41,10 @@ def format_table(result: dict) -> str:
 def _scenario_from_args(args: argparse.Namespace) -> Scenario:
     scenario = load_scenario(args.scenario) if args.scenario else Scenario()
     values = dict(parse_assignment(item) for item in args.set)
-    for key, value in (("run.seed", args.seed), ("run.duration", args.duration), ("run.backend", args.backend)):
-        if value is not None:
-            values[key] = value
-    if args.gui:
+    for key, name in (("run.seed", "seed"), ("run.duration", "duration"), ("run.backend", "backend")):
+        if getattr(args, name, None) is not None:
+            values[key] = getattr(args, name)
+    if getattr(args, "gui", False):
         values["run.backend"] = "traci"
     return scenario.with_values(values)
 
@@ -281,6 +281,12 @@ COMMANDS = {
               "Find every on-ramp that joins the AV lane of NET through an acceleration lane and print its "
               "resolved geometry (or, with --json, the SiteSpecs for sumo_hov.plugin.attach). Exit codes: 0 done, "
               "2 bad input (a missing file, an unknown lane, no sites found, a ramp too short for x_g)."),
+    "optimise": ("choose a parameter (e.g. T_v) that minimises a metric",
+                 "Search a numeric scenario key over a range for the minimum (or --maximise) of a seed-averaged "
+                 "metric: successive grid refinement with common random numbers, more seeds near the optimum, "
+                 "stopping when the differences to the best cannot be resolved. Restartable (runs are reused), "
+                 "on the local cores or Dask. Prints the optimum with its interval and writes the curve it saw as "
+                 "a table and a figure (docs/OPTIMISE.md)."),
 }  # fmt: skip
 """Each command's one-line help and its --help description."""
 
@@ -317,6 +323,73 @@ def cmd_sites(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_optimise(args: argparse.Namespace) -> int:
+    import math
+
+    from sumo_hov import optimise
+    from sumo_hov.batch import check_dask_address
+    from sumo_hov.tables import METRICS as SWEEP_METRICS
+
+    scenario = _scenario_from_args(args)
+    key, integer = optimise.numeric_key(scenario, args.param)
+    lo, hi = args.range
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ConfigError(f"--range {lo:g} {hi:g}: expected two finite numbers LO < HI")
+    for value in (lo, hi):
+        scenario.with_values({key: int(value) if integer else value})  # ConfigError outside the key's range
+    if args.metric not in SWEEP_METRICS:
+        raise ConfigError(f"--metric {args.metric[:60]!r}: one of {', '.join(SWEEP_METRICS)}")
+    for name, value, low in (("--points", args.points, 3), ("--seeds", args.seeds, 2), ("--rounds", args.rounds, 1),
+                             ("--max-seeds", args.max_seeds, args.seeds), ("--jobs", args.jobs or 1, 1)):  # fmt: skip
+        if value < low:
+            raise ConfigError(f"{name}: expected a whole number >= {low}, got {value}")
+    if not (math.isfinite(args.tol) and args.tol >= 0):
+        raise ConfigError(f"--tol: expected a finite number >= 0, got {args.tol}")
+    if args.dask:
+        check_dask_address(args.dask)
+    out = Path(args.out) if args.out else Path("optimise") / f"{key.split('.', 1)[1]}-{args.metric}"
+    _check_out(out)
+    kwargs = {"jobs": args.jobs, "dask": args.dask, "dask_local": args.dask_local, "retry_failed": args.retry_failed}
+    evaluate = optimise.sweep_evaluator(scenario, key, args.metric, out, args.base_seed, kwargs,
+                                        log=lambda line: print(line, file=sys.stderr))  # fmt: skip
+    result = optimise.search(evaluate, lo, hi, points=args.points, seeds=args.seeds, max_seeds=args.max_seeds,
+                             tol=args.tol, rounds=args.rounds, maximise=args.maximise, integer=integer)  # fmt: skip
+    table = optimise.frame(result, key, args.metric)
+    stem = out / f"optimise_{args.metric}"
+    from sumo_hov.files import atomic_write
+
+    atomic_write(stem.with_suffix(".parquet"), table.to_parquet)
+    atomic_write(stem.with_suffix(".csv"), lambda p: table.to_csv(p, index=False))
+    paths = optimise.plot(result, key, args.metric, stem)
+    print(optimise.summary_line(result, key, args.metric))
+    print(optimise.markdown(table))
+    for path in (stem.with_suffix(".parquet"), *paths):
+        print(path)
+    return 0
+
+
+def _add_optimise_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", nargs="?", help="scenario TOML (default: the embedded Fig. 3 setting)")
+    parser.add_argument("--param", required=True, help="the numeric scenario key to choose (e.g. t_v)")
+    parser.add_argument("--range", nargs=2, type=float, required=True, metavar=("LO", "HI"), help="its range")
+    parser.add_argument("--metric", default="t_ave_s", help="the sweep metric (default t_ave_s)")
+    parser.add_argument("--maximise", action="store_true", help="maximise the metric (default: minimise)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key")
+    parser.add_argument("--duration", type=float, help="simulated time T_max [s] of every run")
+    parser.add_argument("--points", type=int, default=5, help="candidates per round (default 5)")
+    parser.add_argument("--seeds", type=int, default=5, help="seeds per candidate in the first round (default 5)")
+    parser.add_argument("--max-seeds", type=int, default=20, help="most seeds per candidate (default 20)")
+    parser.add_argument("--rounds", type=int, default=4, help="most rounds of refinement (default 4)")
+    parser.add_argument("--tol", type=float, default=0.0, help="resolution in the parameter (default: range/1000)")
+    parser.add_argument("--base-seed", type=int, default=2024, help="the seeds are derived from it (default 2024)")
+    parser.add_argument("--jobs", type=int, help="parallel runs (default: all cores)")
+    parser.add_argument("--out", help="output folder (default: optimise/<param>-<metric>)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--dask", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
+    where.add_argument("--dask-local", action="store_true", help="start a local Dask cluster")
+    parser.add_argument("--retry-failed", action="store_true", help="run failed runs again")
+
+
 def _add_sites_options(sites: argparse.ArgumentParser) -> None:
     sites.add_argument("net", help="the network (.net.xml)")
     sites.add_argument("--av-lanes", nargs="+", required=True, metavar="LANE",
@@ -346,8 +419,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_options(cmd["reproduce"])
     cmd["networks"].add_argument("folder", nargs="?", default="networks")
     _add_sites_options(cmd["sites"])
+    _add_optimise_options(cmd["optimise"])
     handlers = {"run": cmd_run, "sweep": cmd_sweep, "plot": cmd_plot, "report": cmd_report,
-                "reproduce": cmd_reproduce, "keys": cmd_keys, "networks": cmd_networks, "sites": cmd_sites}  # fmt: skip
+                "reproduce": cmd_reproduce, "keys": cmd_keys, "networks": cmd_networks, "sites": cmd_sites,
+                "optimise": cmd_optimise}  # fmt: skip
     for name, func in handlers.items():
         cmd[name].set_defaults(func=func)
     return parser
@@ -365,6 +440,7 @@ def main(argv: list[str] | None = None) -> int:
     from sumo_hov.executors import ClusterError
     from sumo_hov.files import OutputError
     from sumo_hov.network import NetconvertError
+    from sumo_hov.optimise import SearchError
     from sumo_hov.sim import SumoError
 
     parser = build_parser()
@@ -380,6 +456,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILURE
     except SumoError as err:
         print(f"sumo-hov: simulation stage failed: {err}", file=sys.stderr)
+        return EXIT_FAILURE
+    except SearchError as err:
+        print(f"sumo-hov: optimise failed: {err}", file=sys.stderr)
         return EXIT_FAILURE
     except ClusterError as err:
         print(f"sumo-hov: cluster stage failed: {err}", file=sys.stderr)

@@ -152,7 +152,8 @@ def test_plot_and_report_on_any_folder_exit_2_without_a_traceback(command, files
     assert len(err.strip().splitlines()) == 1 and len(err) < 600
 
 
-WORDS = ["run", "sweep", "plot", "report", "reproduce", "keys", "networks", "sites", "fig3", "all", "ablation",
+WORDS = ["run", "sweep", "plot", "report", "reproduce", "keys", "networks", "sites", "optimise", "--param", "t_v",
+         "--range", "--metric", "fig3", "all", "ablation",
          "--jobs", "-1", "0", "2", "--seeds", "--out", "out", "--set", "t_v=nan", "--dask", "tcp://x:1", "htp://x",
          "--quick", "--av-lanes", "lane_0", "nope.net.xml", "--duration", "-5", "--seed", "x", "--backend", "gui",
          "--json", "--strict", "--csv", "\x00", "é" * 3, "s.toml"]  # fmt: skip
