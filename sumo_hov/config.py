@@ -23,9 +23,13 @@ class ConfigError(ValueError):
     """A scenario value is unknown, of the wrong type or out of range."""
 
 
-def _param(default, doc: str, unit: str = "", lo=None, hi=None, lo_open=False, choices=None):
-    """A dataclass field with the metadata used for validation and documentation."""
-    meta = {"doc": doc, "unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices}
+def _param(default, doc: str, unit: str = "", lo=None, hi=None, lo_open=False, choices=None, neutral=False):
+    """A dataclass field with the metadata used for validation and documentation.
+
+    ``neutral``: at its default the key changes nothing (the behaviour from before it existed),
+    so a scenario's identity (:meth:`Scenario.identity`: run ids, stored rows) leaves it out
+    there, and results recorded before the key was added stay valid."""
+    meta = {"doc": doc, "unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "neutral": neutral}
     return field(default=default, metadata=meta)
 
 
@@ -191,11 +195,39 @@ class RunSettings(_Validated):
             )
 
 
+@dataclass(frozen=True)
+class Comms(_Validated):
+    """What the controller's rules see of the other vehicles (docs/MODEL.md, *Imperfect
+    communication*): ideal by default (every state exact and at once, as in the paper)."""
+
+    SECTION = "comms"
+    delay: float = _param(
+        0.0, "age of every received state: a whole multiple of run.step_length", "s", lo=0.0, hi=10.0, neutral=True
+    )
+    loss: float = _param(
+        0.0, "probability that a message (one vehicle's state at one step) is lost; the last one received is used",
+        "", lo=0.0, hi=0.99, neutral=True,
+    )  # fmt: skip
+    noise_x: float = _param(0.0, "standard deviation of the Gaussian error of a sent position", "m", lo=0.0, hi=100.0,
+                            neutral=True)  # fmt: skip
+    noise_v: float = _param(0.0, "standard deviation of the Gaussian error of a sent speed", "m/s", lo=0.0, hi=20.0,
+                            neutral=True)  # fmt: skip
+    stale: str = _param(
+        "extrapolate", "a received position older than now: extrapolate = moved on at its sent speed; hold = as sent",
+        choices=("extrapolate", "hold"), neutral=True,
+    )  # fmt: skip
+
+    @property
+    def ideal(self) -> bool:
+        return self.delay == 0.0 and self.loss == 0.0 and self.noise_x == 0.0 and self.noise_v == 0.0
+
+
 SECTIONS: dict[str, type[_Validated]] = {
     "model": ModelParams,
     "geometry": Geometry,
     "demand": Demand,
     "run": RunSettings,
+    "comms": Comms,
 }
 
 
@@ -207,8 +239,15 @@ class Scenario:
     geometry: Geometry = field(default_factory=Geometry)
     demand: Demand = field(default_factory=Demand)
     run: RunSettings = field(default_factory=RunSettings)
+    comms: Comms = field(default_factory=Comms)
 
     def __post_init__(self) -> None:
+        ratio = self.comms.delay / self.run.step_length
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(
+                f"comms.delay: {self.comms.delay} s must be a whole multiple of run.step_length "
+                f"({self.run.step_length} s)"
+            )
         m, g = self.model, self.geometry
         # the release rule (Eqs. 8-11) must see b where T_b exceeds T_m + D/v + h + T_v
         from sumo_hov.merge import hold_time  # Eq. (10c); merge imports this module
@@ -225,6 +264,17 @@ class Scenario:
         """The resolved scenario as nested plain data (for JSON and TOML provenance)."""
         return {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
 
+    def identity(self) -> dict[str, dict[str, Any]]:
+        """:meth:`to_dict` without the neutral keys at their defaults (what a run id hashes)."""
+        out = {}
+        for name in SECTIONS:
+            part = getattr(self, name)
+            table = {f.name: getattr(part, f.name) for f in dataclasses.fields(part)
+                     if not (f.metadata["neutral"] and getattr(part, f.name) == f.default)}  # fmt: skip
+            if table:
+                out[name] = table
+        return out
+
     def flat(self) -> dict[str, Any]:
         """All keys as ``section.key`` -> value."""
         return {f"{s}.{k}": v for s, table in self.to_dict().items() for k, v in table.items()}
@@ -236,6 +286,12 @@ class Scenario:
             section, name = resolve_key(key)
             tables[section][name] = value
         return _build(tables)
+
+
+def neutral_defaults() -> dict[str, Any]:
+    """Qualified key -> default of every neutral key (see :func:`_param`)."""
+    return {f"{section}.{f.name}": f.default for section, cls in SECTIONS.items() for f in dataclasses.fields(cls)
+            if f.metadata["neutral"]}  # fmt: skip
 
 
 def key_index() -> dict[str, list[str]]:

@@ -23,9 +23,10 @@ import math
 
 import numpy as np
 
-from sumo_hov.config import ModelParams
+from sumo_hov.config import Comms, ModelParams
 from sumo_hov.control.acc_loop import AccLoop
 from sumo_hov.control.commands import apply
+from sumo_hov.control.comms import Channel
 from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.records import Phase, StepTiming, VehicleState
 from sumo_hov.control.site import SiteLogic
@@ -102,6 +103,8 @@ class HovController:
         refill: str = "gate",
         handback_distance: float = 1000.0,
         leave_decel: float = 4.5,
+        comms: Comms | None = None,
+        comms_seed: int = 0,
     ):
         if not sites:
             raise ValueError("at least one merge site is needed")
@@ -118,6 +121,10 @@ class HovController:
         self._av_offsets = tuple(float(av_lanes[lane]) for lane in self._av_lanes)
         self.lineup = LineUp()
         self._ramp_state: dict[str, VehicleState] = {}  # ramp vehicles of every site
+        self.channel = Channel(comms, step_length, comms_seed) if comms is not None and not comms.ideal else None
+        """What the rules see of the other vehicles (None: exactly what SUMO reports, the paper's
+        ideal communication); docs/MODEL.md, *Imperfect communication*."""
+        skip_settled = skip_settled and self.channel is None  # a received state is never settled
         self._skip_settled = skip_settled
         getters = session.getters()  # the adapter's cheapest per-step calls
         self._view_getters, self._set_speed = getters, getters[2]
@@ -193,13 +200,14 @@ class HovController:
         if teleports:
             self._check_teleports(teleports)
         view = self._read()
+        seen = self.channel.perceive(t, view, self.lineup.state) if self.channel is not None else None
         if round(t / self.dt) % self._every == 0:  # decisions at multiples of the interval, whatever the step
             self._overrides = {}
             state = self.lineup.state
             overrides = self._overrides
             for site in self.sites:
                 before = dict(overrides) if overrides else None
-                commands = site.decide(t, view, overrides)
+                commands = site.decide(t, view if seen is None else seen, overrides)
                 if overrides and overrides != before:  # Eq. (13)/(16) on b: its disturbance is this site's
                     for vid, demand in overrides.items():
                         if vid in state and (before is None or before.get(vid) != demand):
@@ -208,7 +216,7 @@ class HovController:
                     apply(self.session, commands)
             if self._demand_sites:
                 self._sample_ramps()
-        self._command(view)
+        self._command(view, seen)
 
     def step_listener(self):
         """A ``traci.StepListener`` (also accepted by libsumo) that calls :meth:`step`."""
@@ -453,9 +461,10 @@ class HovController:
                     "with --time-to-teleport -1 (docs/PLUGIN.md)"
                 )
 
-    def _command(self, view: LaneView) -> None:
+    def _command(self, view: LaneView, seen=None) -> None:
         """The ACC loop for every AV that is active, follows an active AV, or is overridden
-        (every other AV's update is exactly a no-op), then each site's ramp vehicle."""
+        (every other AV's update is exactly a no-op), then each site's ramp vehicle. With
+        imperfect communication each AV sees its leader as received (``seen``)."""
         if not self._skip_settled or view.active_ids or self._overrides or self._any_episode():
             index = view.index
             overrides = {index[vid]: demand for vid, demand in self._overrides.items() if vid in index}
@@ -467,7 +476,7 @@ class HovController:
                     if b in index:
                         braking.add(index[b])
                         self.lineup.state[b].cause = site.index
-            self.acc.run(view, self.lineup, overrides, braking)
+            self.acc.run(view, self.lineup, overrides, braking, seen)
         for site in self.sites:
             if site.m is None:
                 continue

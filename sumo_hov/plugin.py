@@ -23,13 +23,13 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 
-from sumo_hov.config import ModelParams
+from sumo_hov.config import Comms, ModelParams
 from sumo_hov.controller import ControlError, HovController
 from sumo_hov.merge import open_lane_releases, predict_arrival
 from sumo_hov.sim import Session
 from sumo_hov.site import MergeSite, SiteError, SiteSpec, check_ids, check_number, resolve_sites
 
-__all__ = ["ControlError", "SiteError", "SiteSpec", "SiteWarning", "MergeSite", "HovController", "attach"]
+__all__ = ["Comms", "ControlError", "SiteError", "SiteSpec", "SiteWarning", "MergeSite", "HovController", "attach"]
 
 
 def attach(
@@ -41,6 +41,8 @@ def attach(
     decision_interval: float = 0.1,
     backend: str | None = None,
     handback_distance: float = 1000.0,
+    comms: Comms | None = None,
+    seed: int = 0,
 ) -> HovController:
     """A controller for a running simulation.
 
@@ -55,6 +57,9 @@ def attach(
         backend: ``"libsumo"`` or ``"traci"``; guessed from ``api`` if not given.
         handback_distance: an AV whose route leaves the AV lane is given back to SUMO this
             far [m] before the end of the last AV-lane lane it may use (docs/PLUGIN.md).
+        comms: what the rules see of the other vehicles: delay, loss, noise (docs/MODEL.md,
+            *Imperfect communication*); default: ideal, as in the paper.
+        seed: seed of the communication errors' random stream (with ``comms``).
 
     Raises:
         SiteError: a site does not fit the network (unknown lane, hold point outside the
@@ -68,6 +73,10 @@ def attach(
     session = Session.attach(api, backend)
     if params is not None and not isinstance(params, ModelParams):
         raise SiteError(f"params: expected a ModelParams, got {type(params).__name__}")
+    if comms is not None and not isinstance(comms, Comms):
+        raise SiteError(f"comms: expected a sumo_hov.config.Comms, got {type(comms).__name__}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SiteError(f"seed: expected a whole number >= 0, got {seed!r}"[:120])
     params = params or ModelParams()
     check_ids(av_types, "av_types")
     check_number(handback_distance, "handback_distance")
@@ -77,6 +86,8 @@ def attach(
     ratio = check_number(decision_interval, "decision_interval", positive=True) / step
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise SiteError(f"decision_interval: {decision_interval} s must be a whole multiple of SUMO's step ({step} s)")
+    if comms is not None and abs(comms.delay / step - round(comms.delay / step)) > 1e-9:
+        raise SiteError(f"comms.delay: {comms.delay} s must be a whole multiple of SUMO's step ({step} s)")
     resolved = resolve_sites(api, av_lanes, sites)
     ramp_types = tuple(t for spec in sites for t in spec.ramp_types)
     check_types(session.vehicle_types(), av_types, sites)
@@ -99,6 +110,8 @@ def attach(
         decision_interval,
         av_types=tuple(av_types) + ramp_types,
         handback_distance=handback_distance,
+        comms=comms,
+        comms_seed=seed,
     )
     for logic in ctrl.sites:
         if logic.limits is not None:

@@ -193,6 +193,8 @@ def simulate(
             ramp_arrivals=None if arrivals is None else {site.name: arrivals},
             skip_settled=skip_settled,
             refill=scenario.demand.refill,
+            comms=scenario.comms,
+            comms_seed=run.seed,
         )
         for _ in range(round(run.duration / run.step_length)):
             try:
@@ -240,6 +242,7 @@ def collect_metrics(scenario: Scenario, out: Path, ctrl: HovController) -> dict[
         "t_max_s": t_max,
         "seed": scenario.run.seed,
         "params": scenario.to_dict(),
+        **({"comms_messages": ctrl.channel.sent, "comms_lost": ctrl.channel.lost} if ctrl.channel else {}),
     }
 
 

@@ -99,8 +99,9 @@ def derive_seeds(base_seed: int, n: int) -> list[int]:
 
 
 def run_id(scenario: Scenario) -> str:
-    """A stable id of a run: the hash of its resolved scenario."""
-    text = json.dumps(scenario.to_dict(), sort_keys=True)
+    """A stable id of a run: the hash of its resolved scenario (neutral keys at their defaults
+    left out, so the ids of runs recorded before such a key existed stay valid)."""
+    text = json.dumps(scenario.identity(), sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -106,8 +106,9 @@ class AccLoop:
         todo.update(braking)
         return sorted(todo)
 
-    def run(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int]) -> None:
-        """Update every AV of :meth:`todo`; ``overrides`` and ``braking`` by line-up index."""
+    def run(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int], seen=None) -> None:
+        """Update every AV of :meth:`todo`; ``overrides`` and ``braking`` by line-up index.
+        ``seen``: the leaders' states as received (imperfect communication; None: exact)."""
         p, ids, state, active = self.p, view.ids, lineup.state, lineup.active
         n = len(ids)
         todo = self.todo(view, lineup, overrides, braking)
@@ -132,7 +133,11 @@ class AccLoop:
             if i + 1 < n:
                 x_lead = xs[i + 1]
                 lead = state[ids[i + 1]]
-                a_des = held_demand(x_lead, vs[i + 1], lead.a, x, v, a, dt, mid_lag, p)
+                if seen is None:
+                    a_des = held_demand(x_lead, vs[i + 1], lead.a, x, v, a, dt, mid_lag, p)
+                else:  # its own state exact, its leader's as received
+                    x_seen, v_seen, a_seen = seen.state(i + 1)
+                    a_des = held_demand(x_seen, v_seen, a_seen, x, v, a, dt, mid_lag, p)
                 if st.cause < 0:
                     st.cause = lead.cause  # a disturbance travels upstream with its site
                 gap = (x_lead - x) - length

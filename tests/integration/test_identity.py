@@ -33,7 +33,12 @@ def sweep_rows_digest(out: Path) -> str:
     sweep = load_sweep(ROOT / "scenarios" / "fig3.toml").with_quick()
     sweep = sweep.__class__(**{**sweep.__dict__, "seeds": 1, "fixed": {**sweep.fixed, "duration": 300.0}})
     run_sweep(sweep, out, jobs=2, progress=False)
+    from sumo_hov.config import neutral_defaults
+
     rows = load_rows(out).drop(columns=[c for c in VOLATILE if c in load_rows(out)]).sort_values("run_id")
+    # a key added later that changes nothing at its default is not part of the identity
+    neutral = {key.split(".", 1)[1]: value for key, value in neutral_defaults().items()}
+    rows = rows.drop(columns=[c for c, v in neutral.items() if c in rows and (rows[c] == v).all()])
     return _digest(rows.to_dict(orient="records"))
 
 

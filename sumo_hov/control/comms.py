@@ -1,0 +1,155 @@
+"""Imperfect communication: what the rules see of the other vehicles (docs/MODEL.md,
+*Imperfect communication*).
+
+Every step, each AV-lane vehicle sends one message: its position s, speed and acceleration
+state at that step, with Gaussian errors on s and speed. A message is lost with probability
+``loss`` and otherwise arrives ``delay`` later. A receiver uses the newest message that has
+arrived, so after a loss it keeps the last one it received. A position older than now is
+carried forward at the message's speed (``stale = "extrapolate"``) or used as sent (``"hold"``).
+A vehicle from which nothing has arrived yet (it appeared less than ``delay`` ago) is seen as
+it is.
+
+The random numbers are drawn per vehicle, from a stream of its own: the run's seed and the
+vehicle's ID select the stream, and its draws are taken in time order. A vehicle's messages
+therefore do not depend on which other vehicles exist or on the order they are visited. The
+demand's streams are untouched, so runs that differ only in ``comms`` are paired. Three
+numbers are drawn per message whatever the settings: one uniform and two normals. A vehicle's
+k-th message thus uses the same numbers at every loss and noise level, and a sweep over them
+has common random numbers too.
+"""
+
+from __future__ import annotations
+
+import zlib
+from bisect import bisect_left
+from collections import deque
+
+import numpy as np
+
+from sumo_hov.config import Comms
+
+COMMS_STREAM = 0x636F6D6D  # "comm": the random stream of the channel, apart from the demand's
+_BLOCK = 256  # messages drawn at once per vehicle
+
+
+class _Draws:
+    """One vehicle's random numbers, in time order."""
+
+    __slots__ = ("_rng", "_u", "_n", "_k")
+
+    def __init__(self, seed: int, vid: str):
+        self._rng = np.random.default_rng([seed, COMMS_STREAM, zlib.crc32(vid.encode())])
+        self._k = _BLOCK
+
+    def next(self) -> tuple[float, float, float]:
+        if self._k == _BLOCK:
+            self._u = self._rng.random(_BLOCK).tolist()
+            self._n = self._rng.standard_normal((_BLOCK, 2)).tolist()
+            self._k = 0
+        k = self._k
+        self._k += 1
+        return self._u[k], self._n[k][0], self._n[k][1]
+
+
+class Channel:
+    """The messages of the AV-lane vehicles, sent each step, received with delay and loss."""
+
+    def __init__(self, comms: Comms, step_length: float, seed: int):
+        self.comms = comms
+        self.lag = round(comms.delay / step_length)
+        """The delay in steps."""
+        self._extrapolate = comms.stale == "extrapolate"
+        self._seed = seed
+        self._draws: dict[str, _Draws] = {}
+        self._queue: dict[str, deque] = {}  # sent, not yet arrived (None: lost)
+        self._last: dict[str, tuple[float, float, float, float]] = {}  # newest arrived: (t, s, v, a)
+        self.sent = 0
+        self.lost = 0
+
+    def send(self, t: float, vid: str, s: float, v: float, a: float) -> None:
+        """Vehicle ``vid`` sends its state at time ``t``."""
+        draws = self._draws.get(vid)
+        if draws is None:
+            draws = self._draws[vid] = _Draws(self._seed, vid)
+            self._queue[vid] = deque()
+        u, n_x, n_v = draws.next()
+        c = self.comms
+        self.sent += 1
+        if u < c.loss:
+            self.lost += 1
+            message = None
+        else:
+            message = (t, s + c.noise_x * n_x, v + c.noise_v * n_v, a)
+        queue = self._queue[vid]
+        queue.append(message)
+        while len(queue) > self.lag:
+            arrived = queue.popleft()
+            if arrived is not None:
+                self._last[vid] = arrived
+
+    def seen(self, vid: str, t: float) -> tuple[float, float, float] | None:
+        """(s, v, a) of ``vid`` as received at time ``t``; None if nothing has arrived."""
+        last = self._last.get(vid)
+        if last is None:
+            return None
+        t_sent, s, v, a = last
+        if self._extrapolate and t_sent != t:
+            s += v * (t - t_sent)
+        return s, v, a
+
+    def forget(self, present: set[str]) -> None:
+        """Drop the vehicles no longer on the AV lane (a vehicle that comes back starts afresh)."""
+        for vid in [vid for vid in self._queue if vid not in present]:
+            del self._queue[vid]
+            self._last.pop(vid, None)
+        # the draws are kept: a vehicle's stream goes on where it stopped
+
+    def perceive(self, t: float, view, state) -> PerceivedView:
+        """Send every AV-lane vehicle's state at ``t`` (true s and speed from ``view``, the
+        acceleration state from ``state``) and return what the rules see."""
+        ids = view.ids
+        xs, vs = view.read(list(range(len(ids))))
+        for i, vid in enumerate(ids):
+            self.send(t, vid, xs[i], vs[i], state[vid].a)
+        if len(self._queue) > 2 * len(ids) + 16:
+            self.forget(set(ids))
+        return PerceivedView(view, self, t, state)
+
+
+class PerceivedView:
+    """The AV lane as the rules see it: the true line-up (who is ahead of whom), and each
+    vehicle's s, speed and acceleration state as received (:class:`Channel`). Duck-types
+    :class:`sumo_hov.sim.LaneView` (no vehicle is treated as settled)."""
+
+    __slots__ = ("ids", "index", "active_ids", "_truth", "_channel", "_t", "_state", "_seen")
+
+    def __init__(self, truth, channel: Channel, t: float, state):
+        self.ids, self.index, self.active_ids = truth.ids, truth.index, None
+        self._truth, self._channel, self._t, self._state = truth, channel, t, state
+        self._seen: dict[int, tuple[float, float, float]] = {}
+
+    def state(self, i: int) -> tuple[float, float, float]:
+        """(s, v, a) of vehicle ``i`` as received."""
+        got = self._seen.get(i)
+        if got is None:
+            got = self._channel.seen(self.ids[i], self._t)
+            if got is None:  # nothing arrived yet: seen as it is
+                got = (self._truth.x(i), self._truth.v(i), self._state[self.ids[i]].a)
+            self._seen[i] = got
+        return got
+
+    def x(self, i: int) -> float:
+        return self.state(i)[0]
+
+    def v(self, i: int) -> float:
+        return self.state(i)[1]
+
+    def read(self, indices: list[int]) -> tuple[dict[int, float], dict[int, float]]:
+        xs, vs = {}, {}
+        for i in indices:
+            xs[i], vs[i], _ = self.state(i)
+        return xs, vs
+
+    def first_at_or_after(self, x: float, s0: float) -> int:
+        """Index of the first vehicle with received s - s0 >= x (bisection on the line-up)."""
+        return bisect_left(range(len(self.ids)), x, key=lambda i: self.x(i) - s0)

@@ -1,0 +1,40 @@
+"""Imperfect communication in a run: ideal settings are today's results exactly, the errors
+leave the demand untouched (runs stay paired) and repeat with the seed."""
+
+import json
+
+import pytest
+
+from sumo_hov.config import Scenario
+from sumo_hov.runner import run_scenario
+
+pytestmark = pytest.mark.sumo
+
+SAME = ("wall_time_s", "cpu_time_s")
+
+
+def _run(tmp_path, name, **values):
+    scenario = Scenario().with_values({"run.duration": 300.0, "run.seed": 4, **values})
+    result = run_scenario(scenario, tmp_path / name)
+    return {k: v for k, v in result.items() if k not in SAME}, tmp_path / name
+
+
+def test_ideal_comms_keys_give_exactly_the_default_run(tmp_path):
+    default, a = _run(tmp_path, "default")
+    ideal, b = _run(tmp_path, "ideal", **{"comms.delay": 0.0, "comms.loss": 0.0, "comms.stale": "hold"})
+    default.pop("params"), ideal.pop("params")
+    assert ideal == default and "comms_messages" not in ideal
+    assert (a / "events.csv").read_text() == (b / "events.csv").read_text()
+
+
+def test_imperfect_comms_change_what_the_rules_see_not_the_demand_and_repeat_with_the_seed(tmp_path):
+    _, ideal = _run(tmp_path, "ideal")
+    noisy = {"comms.delay": 0.5, "comms.loss": 0.3, "comms.noise_x": 0.5, "comms.noise_v": 0.2}
+    first, a = _run(tmp_path, "first", **noisy)
+    again, _ = _run(tmp_path, "again", **noisy)
+    assert first == again  # the errors come from the run's seed
+    assert (a / "hov.rou.xml").read_text() == (ideal / "hov.rou.xml").read_text()  # the same demand
+    assert 0.27 < first["comms_lost"] / first["comms_messages"] < 0.33
+    assert (a / "events.csv").read_text() != (ideal / "events.csv").read_text()  # the rules saw otherwise
+    params = json.loads((a / "result.json").read_text())["params"]
+    assert params["comms"] == {"delay": 0.5, "loss": 0.3, "noise_x": 0.5, "noise_v": 0.2, "stale": "extrapolate"}
