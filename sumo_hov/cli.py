@@ -347,25 +347,41 @@ def cmd_optimise(args: argparse.Namespace) -> int:
         raise ConfigError(f"--tol: expected a finite number >= 0, got {args.tol}")
     if args.dask:
         check_dask_address(args.dask)
+    combos = optimise.over_combinations(args.over)
+    if key in combos[0]:
+        raise ConfigError(f"--over: {key} is the parameter being optimised")
+    for combo in combos:  # every combination valid before anything runs
+        scenario.with_values(combo)
     out = Path(args.out) if args.out else Path("optimise") / f"{key.split('.', 1)[1]}-{args.metric}"
     _check_out(out)
     kwargs = {"jobs": args.jobs, "dask": args.dask, "dask_local": args.dask_local, "retry_failed": args.retry_failed}
-    evaluate = optimise.sweep_evaluator(scenario, key, args.metric, out, args.base_seed, kwargs,
-                                        log=lambda line: print(line, file=sys.stderr))  # fmt: skip
-    result = optimise.search(evaluate, lo, hi, points=args.points, seeds=args.seeds, max_seeds=args.max_seeds,
-                             tol=args.tol, rounds=args.rounds, maximise=args.maximise, integer=integer)  # fmt: skip
-    table = optimise.frame(result, key, args.metric)
-    stem = out / f"optimise_{args.metric}"
-    from sumo_hov.files import atomic_write
-
-    atomic_write(stem.with_suffix(".parquet"), table.to_parquet)
-    atomic_write(stem.with_suffix(".csv"), lambda p: table.to_csv(p, index=False))
-    paths = optimise.plot(result, key, args.metric, stem)
-    print(optimise.summary_line(result, key, args.metric))
-    print(optimise.markdown(table))
-    for path in (stem.with_suffix(".parquet"), *paths):
-        print(path)
-    return 0
+    settings = {"points": args.points, "seeds": args.seeds, "max_seeds": args.max_seeds, "tol": args.tol,
+                "rounds": args.rounds, "maximise": args.maximise, "integer": integer}  # fmt: skip
+    chart = []
+    for combo in combos:
+        folder = out / optimise.combo_name(combo) if combo else out
+        if combo:
+            print(f"{optimise.combo_name(combo)}:", file=sys.stderr)
+        evaluate = optimise.sweep_evaluator(scenario.with_values(combo), key, args.metric, folder, args.base_seed,
+                                            kwargs, log=lambda line: print(line, file=sys.stderr))  # fmt: skip
+        try:
+            result = optimise.search(evaluate, lo, hi, **settings)
+        except optimise.SearchError as err:
+            if not combo:
+                raise
+            print(f"sumo-hov: {optimise.combo_name(combo)}: {err}", file=sys.stderr)  # the chart goes on
+            chart.append((combo, None))
+            continue
+        for path in optimise.write(result, key, args.metric, folder):
+            print(path)
+        print((f"{optimise.combo_name(combo)}: " if combo else "") + optimise.summary_line(result, key, args.metric))
+        if not combo:
+            print(optimise.markdown(optimise.frame(result, key, args.metric)))
+        chart.append((combo, result))
+    if args.over:
+        for path in optimise.write_chart(chart, key, args.metric, out):
+            print(path)
+    return 0 if all(result is not None for _, result in chart) else EXIT_FAILURE
 
 
 def _add_optimise_options(parser: argparse.ArgumentParser) -> None:
@@ -388,6 +404,8 @@ def _add_optimise_options(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--dask", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
     where.add_argument("--dask-local", action="store_true", help="start a local Dask cluster")
     parser.add_argument("--retry-failed", action="store_true", help="run failed runs again")
+    parser.add_argument("--over", action="append", default=[], metavar="KEY=V1,V2,...",
+                        help="optimise at every combination of these values (a design chart); repeatable")  # fmt: skip
 
 
 def _add_sites_options(sites: argparse.ArgumentParser) -> None:

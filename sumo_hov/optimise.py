@@ -307,3 +307,100 @@ def sweep_evaluator(scenario, key: str, metric: str, out, base_seed: int, run_sw
 def _field(scenario, key: str):
     section, name = key.split(".", 1)
     return getattr(getattr(scenario, section), name)
+
+
+def over_combinations(items: list[str]) -> list[dict]:
+    """``["v_max=33,38", "l_plat=3,5"]`` -> every combination as {qualified key: value};
+    ``[{}]`` without any."""
+    import itertools
+
+    from sumo_hov.config import ConfigError, parse_assignment, resolve_key
+
+    axes = []
+    for item in items:
+        key, _, text = item.partition("=")
+        if not text:
+            raise ConfigError(f"--over {item[:60]!r}: expected KEY=V1,V2,...")
+        section, name = resolve_key(key.strip())
+        values = [parse_assignment(f"{section}.{name}={v.strip()}")[1] for v in text.split(",") if v.strip()]
+        if not values or len(set(map(repr, values))) != len(values):
+            raise ConfigError(f"--over {item[:60]!r}: expected distinct values V1,V2,...")
+        if any(f"{section}.{name}" == a[0] for a in axes):
+            raise ConfigError(f"--over: {section}.{name} given twice")
+        axes.append((f"{section}.{name}", values))
+    return [dict(zip([a[0] for a in axes], combo, strict=True)) for combo in itertools.product(*[a[1] for a in axes])]
+
+
+def combo_name(combo: dict) -> str:
+    """A folder name for one combination: ``v_max=33_l_plat=3``."""
+    return "_".join(f"{k.split('.', 1)[1]}={v:g}" if isinstance(v, float) else f"{k.split('.', 1)[1]}={v}"
+                    for k, v in combo.items())  # fmt: skip
+
+
+def write(result: SearchResult, key: str, metric: str, folder) -> list:
+    """The curve of one search as ``optimise_<metric>`` Parquet, CSV, PNG and SVG in ``folder``."""
+    from sumo_hov.files import atomic_write
+
+    table = frame(result, key, metric)
+    stem = folder / f"optimise_{metric}"
+    atomic_write(stem.with_suffix(".parquet"), table.to_parquet)
+    atomic_write(stem.with_suffix(".csv"), lambda p: table.to_csv(p, index=False))
+    return [stem.with_suffix(".parquet"), *plot(result, key, metric, stem)]
+
+
+def chart_frame(chart: list[tuple[dict, SearchResult | None]], key: str, metric: str):
+    """One row per combination: its values, the optimum, its interval and the metric there
+    (NaN where the search failed: no run gave a value)."""
+    import pandas as pd
+
+    rows = []
+    for combo, result in chart:
+        if result is None:
+            rows.append({**{k.split(".", 1)[1]: v for k, v in combo.items()}, "param": key, "metric": metric,
+                         "best": math.nan, "lo": math.nan, "hi": math.nan, "mean": math.nan, "ci95": math.nan,
+                         "n": 0, "rounds": 0, "stopped": "no run gave a value"})  # fmt: skip
+            continue
+        b = result.best_candidate
+        rows.append({**{k.split(".", 1)[1]: v for k, v in combo.items()}, "param": key, "metric": metric,
+                     "best": result.best, "lo": result.lo, "hi": result.hi, "mean": b.mean, "ci95": b.ci95,
+                     "n": b.n, "rounds": result.rounds, "stopped": result.stopped})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def write_chart(chart: list[tuple[dict, SearchResult | None]], key: str, metric: str, out) -> list:
+    """The design chart: the optimum of ``key`` (with its interval) against the first --over key,
+    one series per value of the second; as ``chart_<metric>`` Parquet, CSV, PNG and SVG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sumo_hov.files import atomic_write
+
+    table = chart_frame(chart, key, metric)
+    stem = out / f"chart_{metric}"
+    atomic_write(stem.with_suffix(".parquet"), table.to_parquet)
+    atomic_write(stem.with_suffix(".csv"), lambda p: table.to_csv(p, index=False))
+    over = [k.split(".", 1)[1] for k in chart[0][0]]
+    x, series = over[0], (over[1] if len(over) > 1 else None)
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    groups = table.groupby(series, sort=True) if series else [(None, table)]
+    for value, group in groups:
+        group = group.sort_values(x)
+        yerr = [group["best"] - group["lo"], group["hi"] - group["best"]]
+        ax.errorbar(group[x], group["best"], yerr=yerr, marker="o", capsize=3,
+                    label=f"{series} = {value:g}" if series else None)  # fmt: skip
+    ax.set_xlabel(x)
+    ax.set_ylabel(f"optimal {key.split('.', 1)[1]}")
+    maximise = any(r is not None and r.maximise for _, r in chart)
+    ax.set_title(f"{key.split('.', 1)[1]} {'maximising' if maximise else 'minimising'} {metric} "
+                 "(bars: not resolved from the optimum)", fontsize=8)  # fmt: skip
+    ax.grid(alpha=0.3)
+    if series:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    for p in paths:
+        fig.savefig(p, dpi=130)
+    plt.close(fig)
+    return [stem.with_suffix(".parquet"), *paths]

@@ -3,6 +3,8 @@
 - Fig. 3 (x = T_v): (a) t_ave, (b) a_tot (blue) and d_tot (red), (c) merge rate.
 - Figs. 4 and 5 (x = v_max, one series per T_v: 0 blue, 2.5 red): (a) t_ave,
   (b) a_tot (solid) and d_tot (dashed).
+- Imperfect communication (``figure = "comms"``): t_ave, d_tot, smallest gap, collisions and
+  failed merges against the delay, one series per loss and T_v.
 - Any other sweep: the same panels against its first grid key, one series per value of
   its second grid key.
 """
@@ -198,6 +200,33 @@ def _from_rows(folder: Path, plan_file: Path, rows: Path):
     return summary, results, keys, len(runs), missing
 
 
+COMMS_PANELS = ("t_ave_s", "d_tot", "min_gap_m", "collisions", "failed_merges")
+
+
+def plot_comms(summary: pd.DataFrame, folder: Path, note: str = "") -> list[Path]:
+    """The imperfect-communication figure (scenarios/comms.toml): each panel a metric against
+    comms.delay, one colour per comms.loss, solid T_v = 2.5 s and dashed T_v = 0."""
+    fig, axes = plt.subplots(1, len(COMMS_PANELS), figsize=(3.6 * len(COMMS_PANELS), 3.6), squeeze=False)
+    losses = sorted(summary["loss"].unique())
+    for ax, metric in zip(axes[0], COMMS_PANELS, strict=True):
+        for (t_v, loss), group in summary.groupby(["t_v", "loss"], sort=True):
+            colour = SERIES_COLOURS[losses.index(loss) % len(SERIES_COLOURS)]
+            _errorbar(ax, group, "delay", metric, color=colour, linestyle="-" if t_v > 0 else "--",
+                      label=f"T_v {t_v:g} s, loss {loss:.0%}")  # fmt: skip
+        ax.set_xlabel("delay [s]")
+        ax.set_ylabel(plot_label(metric))
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=6)
+    fig.suptitle(f"Imperfect communication — mean and 95% CI over seeds{note}", fontsize=10)
+    fig.tight_layout()
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [folder / "comms.png", folder / "comms.svg"]
+    for path in paths:
+        fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return paths
+
+
 def plot_sweep_folder(folder: Path) -> list[Path]:
     """Draw the figure of the sweep results in ``folder`` (written by ``sumo-hov sweep``);
     of a partial sweep, what is done (the title says so; the rest is listed by the CLI)."""
@@ -209,6 +238,8 @@ def plot_sweep_folder(folder: Path) -> list[Path]:
     note = f"; {seeds} seeds x T_max {', '.join(f'{t:g}' for t in t_max)} s"
     if not sf.missing.empty:
         note += f"; PARTIAL: {len(done)} of {sf.planned} runs"
+    if sf.sweep.get("figure") == "comms":
+        return plot_comms(sf.summary, folder / "figures", note)
     return plot_summary(sf.summary, sf.keys, folder / "figures", sf.sweep.get("figure", ""), note)
 
 

@@ -56,3 +56,17 @@ def test_bad_optimise_input_is_exit_2_and_nothing_written(tmp_path, capsys, extr
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err
     assert not (tmp_path / "opt").exists()
+
+
+def test_a_design_chart_has_one_optimum_per_combination_each_from_its_own_search(tmp_path, capsys):
+    out = tmp_path / "chart"
+    argv = [*ARGS, "--rounds", "1", "--max-seeds", "2", "--out", str(out), "--over", "v_max=33,38"]
+    assert main(argv) == 0
+    chart = pd.read_parquet(out / "chart_t_ave_s.parquet")
+    assert sorted(chart["v_max"]) == [33, 38]
+    for _, row in chart.iterrows():
+        own = pd.read_parquet(out / f"v_max={row['v_max']:g}" / "optimise_t_ave_s.parquet")
+        assert own.loc[own["best"], "x"].item() == row["best"]
+        assert row["lo"] <= row["best"] <= row["hi"]
+    assert (out / "chart_t_ave_s.png").is_file()
+    assert main([*ARGS, "--out", str(tmp_path / "x"), "--over", "t_v=1,2"]) == 2  # the optimised key itself
