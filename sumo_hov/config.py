@@ -216,6 +216,10 @@ class Comms(_Validated):
         "extrapolate", "a received position older than now: extrapolate = moved on at its sent speed; hold = as sent",
         choices=("extrapolate", "hold"), neutral=True,
     )  # fmt: skip
+    scope: str = _param(
+        "all", "which rules see through the channel: all; acc = only each AV's ACC law (Eq. 1); merge = only the "
+        "release, gate, region rules and Appendix A (for ablations)", choices=("all", "acc", "merge"), neutral=True,
+    )  # fmt: skip
 
     @property
     def ideal(self) -> bool:

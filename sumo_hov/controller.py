@@ -201,13 +201,14 @@ class HovController:
             self._check_teleports(teleports)
         view = self._read()
         seen = self.channel.perceive(t, view, self.lineup.state) if self.channel is not None else None
+        seen_acc, seen_merge = (None, None) if seen is None else self._scoped(seen)
         if round(t / self.dt) % self._every == 0:  # decisions at multiples of the interval, whatever the step
             self._overrides = {}
             state = self.lineup.state
             overrides = self._overrides
             for site in self.sites:
                 before = dict(overrides) if overrides else None
-                commands = site.decide(t, view if seen is None else seen, overrides)
+                commands = site.decide(t, view if seen_merge is None else seen_merge, overrides)
                 if overrides and overrides != before:  # Eq. (13)/(16) on b: its disturbance is this site's
                     for vid, demand in overrides.items():
                         if vid in state and (before is None or before.get(vid) != demand):
@@ -216,7 +217,12 @@ class HovController:
                     apply(self.session, commands)
             if self._demand_sites:
                 self._sample_ramps()
-        self._command(view, seen)
+        self._command(view, seen_acc)
+
+    def _scoped(self, seen):
+        """(what the ACC law sees, what the merge rules see) under ``comms.scope``."""
+        scope = self.channel.comms.scope
+        return (seen if scope != "merge" else None), (seen if scope != "acc" else None)
 
     def step_listener(self):
         """A ``traci.StepListener`` (also accepted by libsumo) that calls :meth:`step`."""

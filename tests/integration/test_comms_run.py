@@ -37,4 +37,17 @@ def test_imperfect_comms_change_what_the_rules_see_not_the_demand_and_repeat_wit
     assert 0.27 < first["comms_lost"] / first["comms_messages"] < 0.33
     assert (a / "events.csv").read_text() != (ideal / "events.csv").read_text()  # the rules saw otherwise
     params = json.loads((a / "result.json").read_text())["params"]
-    assert params["comms"] == {"delay": 0.5, "loss": 0.3, "noise_x": 0.5, "noise_v": 0.2, "stale": "extrapolate"}
+    assert params["comms"] == {"delay": 0.5, "loss": 0.3, "noise_x": 0.5, "noise_v": 0.2, "stale": "extrapolate",
+                               "scope": "all"}  # fmt: skip
+
+
+def test_a_scope_limits_the_channel_to_the_acc_law_or_the_merge_rules(tmp_path):
+    """The ablation knob: each scope differs from both the ideal run and the full channel."""
+    noisy = {"comms.delay": 0.5}
+    seen = {}
+    for scope in ("all", "acc", "merge"):
+        result, folder = _run(tmp_path, scope, **noisy, **{"comms.scope": scope})
+        seen[scope] = ((folder / "events.csv").read_text(), result["d_tot"], result["min_gap_m"])
+    result, ideal = _run(tmp_path, "ideal")
+    seen["ideal"] = ((ideal / "events.csv").read_text(), result["d_tot"], result["min_gap_m"])
+    assert len(set(seen.values())) == 4, {k: v[1:] for k, v in seen.items()}
