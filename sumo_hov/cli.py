@@ -3,8 +3,8 @@
 Commands: run (one scenario), sweep (a grid x seeds, restartable), plot and report (a sweep
 folder's figure and table), reproduce (the paper's Figs. 3-5, the step-length convergence
 study, the ablation of readings), keys (every scenario key), networks (regenerate the
-shipped networks), sites (the merge sites of your own network). `sumo-hov COMMAND --help`
-describes each.
+shipped networks), sites (the merge sites of your own network), show (the pictures of one
+run). `sumo-hov COMMAND --help` describes each.
 """
 
 from __future__ import annotations
@@ -57,7 +57,8 @@ def _check_run_out(path: Path) -> None:
     if not path.is_dir() or (path / RunFolder.RESULT).exists() or (path / RunFolder.INCOMPLETE).exists():
         return
     written = {"scenario.toml", "hov.gui.xml", NET_FILE, *PLAIN_FILES, RunFolder.ROUTES, RunFolder.CONFIG,
-               RunFolder.TRIPINFO, RunFolder.COLLISIONS, RunFolder.EVENTS}  # fmt: skip
+               RunFolder.TRIPINFO, RunFolder.COLLISIONS, RunFolder.EVENTS, RunFolder.FCD, RunFolder.TRACE,
+               RunFolder.SITES, RunFolder.FCD_EDGES}  # fmt: skip
     clash = sorted(name for name in written if (path / name).exists())
     if clash:
         raise ConfigError(
@@ -95,7 +96,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         bar = tqdm(total=scenario.run.duration, unit="sim s", desc="simulating", leave=False)
     try:
-        result = run_scenario(scenario, out, gui=args.gui, on_step=(bar.update if bar else None))
+        result = run_scenario(scenario, out, gui=args.gui, on_step=(bar.update if bar else None), fcd=args.fcd)
     finally:
         if bar is not None:
             bar.close()
@@ -268,6 +269,10 @@ COMMANDS = {
                   "Sweep and plot one of the paper's figures (fig3, fig4, fig5, all) at the paper's protocol, or "
                   "run a paired study: convergence (step lengths 0.1, 0.05, 0.025 s) or ablation (each reading of "
                   "the paper against the defaults), printing its table. --quick runs a few short seeds."),
+    "show": ("draw the pictures of one run (run it with --fcd)",
+             "Draw a run folder's time-space diagram, one merge (speed and acceleration of a, b and m with S_a, "
+             "S_b and the rule that acted) and the queue, per site, as PNG and SVG (docs/PICTURES.md). Exit codes: "
+             "0 done, 2 a folder that is not a finished run folder or holds no trajectories (run it with --fcd)."),
     "keys": ("list every scenario key", "List every scenario key with its default, unit, range and meaning."),
     "networks": ("regenerate the shipped networks", "Regenerate the plain-XML sources and built nets of the "
                  "shipped geometry into FOLDER."),
@@ -289,6 +294,8 @@ def _add_run_options(run: argparse.ArgumentParser) -> None:
     run.add_argument("--out", help="output folder (default: runs/run-<time>-seed<N>)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
     run.add_argument("--strict", action="store_true", help="exit with code 3 if a safety invariant was violated")
+    run.add_argument("--fcd", action="store_true",
+                     help="write the trajectories of the merge area and ramp (docs/PICTURES.md)")  # fmt: skip
 
 
 def cmd_sites(args: argparse.Namespace) -> int:
@@ -321,6 +328,31 @@ def _add_sites_options(sites: argparse.ArgumentParser) -> None:
     sites.add_argument("--json", action="store_true", help="print the SiteSpecs as one JSON object")
 
 
+def cmd_show(args: argparse.Namespace) -> int:
+    from sumo_hov.pictures import draw_run
+    from sumo_hov.trajectories import NoTrajectoriesError
+
+    folder = Path(args.folder)
+    out = Path(args.out) if args.out else folder / "pictures"
+    try:
+        drawn = draw_run(folder, out, merge=args.merge, site=args.site)
+    except NoTrajectoriesError as err:
+        raise ConfigError(str(err)) from None
+    for paths in drawn["files"].values():
+        for path in paths:
+            print(path)
+    return 0
+
+
+def _add_show_options(show: argparse.ArgumentParser) -> None:
+    show.add_argument("folder", help="a run folder written with sumo-hov run --fcd")
+    show.add_argument("--merge", type=int, metavar="N",
+                      help="the merge to draw: its number among the site's merges, from 0 (default: the largest "
+                           "disturbance)")  # fmt: skip
+    show.add_argument("--site", help="draw this site only (default: every site)")
+    show.add_argument("--out", help="output folder (default: FOLDER/pictures)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from sumo_hov import __version__
 
@@ -340,8 +372,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_options(cmd["reproduce"])
     cmd["networks"].add_argument("folder", nargs="?", default="networks")
     _add_sites_options(cmd["sites"])
+    _add_show_options(cmd["show"])
     handlers = {"run": cmd_run, "sweep": cmd_sweep, "plot": cmd_plot, "report": cmd_report,
-                "reproduce": cmd_reproduce, "keys": cmd_keys, "networks": cmd_networks, "sites": cmd_sites}  # fmt: skip
+                "reproduce": cmd_reproduce, "keys": cmd_keys, "networks": cmd_networks, "sites": cmd_sites,
+                "show": cmd_show}  # fmt: skip
     for name, func in handlers.items():
         cmd[name].set_defaults(func=func)
     return parser

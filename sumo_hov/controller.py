@@ -29,6 +29,7 @@ from sumo_hov.control.commands import apply
 from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.records import Phase, StepTiming, VehicleState
 from sumo_hov.control.site import SiteLogic
+from sumo_hov.control.trace import Trace, window_of
 from sumo_hov.metrics import max_or_nan, mean_or_nan, normalised_rms, quantile_or_nan
 from sumo_hov.sim import LaneView, Session
 from sumo_hov.site import MergeSite
@@ -182,12 +183,27 @@ class HovController:
         """AVs given back to SUMO alive (they changed off the AV lane, or drove off its end)."""
         self.leavers = 0
         """AVs whose route leaves the AV lane, given SUMO's lane changing back to leave it."""
+        self.trace: Trace | None = None
+        """The controller's states inside the trajectory windows, once :meth:`record_trajectories` was called."""
+
+    def record_trajectories(self) -> Trace:
+        """From the next step on, record each computed vehicle's acceleration state, a^d and
+        rule inside every site's window (:mod:`sumo_hov.control.trace`); the results stay
+        identical. Returns the :class:`Trace` (written by :func:`sumo_hov.trajectories.write_trace`)."""
+        av = dict(zip(self._av_lanes, self._av_offsets, strict=True))
+        self.trace = Trace(window_of(logic.site, av) for logic in self.sites)
+        self.acc.trace = self.trace
+        for logic in self.sites:
+            logic.trace = self.trace
+        return self.trace
 
     # --- the pipeline --------------------------------------------------------------------
     def step(self) -> None:
         """Run all phases once; call after every SUMO step."""
         self.session.refresh()
         t = self.session.time()
+        if self.trace is not None:
+            self.trace.t = t
         self._register(t)
         teleports = self.session.starting_teleports()
         if teleports:
@@ -204,6 +220,9 @@ class HovController:
                     for vid, demand in overrides.items():
                         if vid in state and (before is None or before.get(vid) != demand):
                             state[vid].cause = site.index
+                            if self.trace is not None:
+                                rule = site.attempt.rule if site.attempt is not None else ""
+                                self.trace.override_rules[vid] = "eq16" if rule == "eq16" else "eq13"
                 if commands:
                     apply(self.session, commands)
             if self._demand_sites:
@@ -471,6 +490,8 @@ class HovController:
         for site in self.sites:
             if site.m is None:
                 continue
+            if self.trace is not None:
+                site.trace_m(self.trace)
             cmd = site.command()
             if cmd is not None:
                 self._set_speed(cmd.vid, cmd.speed)

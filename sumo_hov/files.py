@@ -48,6 +48,16 @@ class RunFolder:
     COLLISIONS = "collisions.xml"
     RESULT = "result.json"
     EVENTS = "events.csv"
+    FCD = "fcd.parquet"
+    """SUMO's floating-car data inside the trajectory windows (``run --fcd``)."""
+    TRACE = "trace.parquet"
+    """The controller's per-vehicle states inside the same windows (``run --fcd``)."""
+    QUEUE = "queue.parquet"
+    """The ramp queue's length at every decision tick, per site (``run --fcd``; not for an unlimited queue)."""
+    SITES = "sites.json"
+    """The sites' geometry and windows, for reading the two tables in each site's x."""
+    FCD_EDGES = "fcd_edges.txt"
+    """The edge selection SUMO's FCD is restricted to."""
     INCOMPLETE = "INCOMPLETE"
 
     def __truediv__(self, name: str) -> Path:

@@ -34,6 +34,7 @@ from sumo_hov.merge import min_merge_spacing
 from sumo_hov.metrics import count_collisions, mean_or_nan, normalised_rms, read_trips
 from sumo_hov.network import NET_FILE, NetworkSpec, build_network, merge_site
 from sumo_hov.sim import Session, SumoError, sumo_version
+from sumo_hov.trajectories import fcd_options, queue_kinds, write_trace
 
 ROUTES, CONFIG, TRIPINFO, COLLISIONS = RunFolder.ROUTES, RunFolder.CONFIG, RunFolder.TRIPINFO, RunFolder.COLLISIONS
 RESULT, EVENTS, INCOMPLETE = RunFolder.RESULT, RunFolder.EVENTS, RunFolder.INCOMPLETE
@@ -125,18 +126,24 @@ def run_scenario(
     gui: bool = False,
     on_step: Callable[[float], None] | None = None,
     extra_args: list[str] | None = None,
+    fcd: bool = False,
 ) -> dict[str, Any]:
     """Run one scenario into folder ``out`` and return its metrics (also in result.json).
 
     ``on_step`` is called with the step length after every step (progress bars);
-    ``extra_args`` are further SUMO options, e.g. ``["--fcd-output", "fcd.xml"]``.
+    ``extra_args`` are further SUMO options, e.g. ``["--fcd-output", "fcd.xml"]``;
+    ``fcd`` writes the trajectories of the merge site's window (:mod:`sumo_hov.trajectories`),
+    with results identical to a run without.
     """
     out = Path(out)
     started = time.perf_counter(), time.process_time()
     try:
         spec, cfg = prepare(scenario, out)
         backend = "traci" if gui else scenario.run.backend
-        ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args)
+        ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args, fcd=fcd)
+        if ctrl.trace is not None:
+            sites = [logic.site for logic in ctrl.sites]
+            write_trace(out, ctrl.trace, sites, scenario.run.step_length, scenario.model, queue_kinds(ctrl))
         result = collect_metrics(scenario, out, ctrl)
     except BaseException as err:
         RunFolder(out).fail(err)
@@ -163,11 +170,13 @@ def simulate(
     on_step: Callable[[float], None] | None = None,
     extra_args: list[str] | None = None,
     skip_settled: bool = True,
+    fcd: bool = False,
 ) -> HovController:
     """Run SUMO on prepared files under the controller; return the controller (its sums and events).
 
     ``skip_settled=False`` reads and computes every AV every step (for tests: the results
-    must be bit-identical to the default).
+    must be bit-identical to the default); ``fcd`` records the trajectories of the site's
+    window (SUMO's FCD into the run folder, the controller's states into ``ctrl.trace``).
     """
     run = scenario.run
     arrivals = None
@@ -181,8 +190,10 @@ def simulate(
         "--gui-settings-file",
         str(write_gui_settings(spec, cfg.parent)),
     ]
-    args = ["-c", str(cfg)] + (gui_args if gui else []) + list(extra_args or [])
     site = merge_site(spec)
+    args = ["-c", str(cfg)] + (gui_args if gui else []) + list(extra_args or [])
+    if fcd:
+        args += fcd_options(cfg.parent, [site])
     with Session(args, backend=backend, gui=gui) as session:
         ctrl = HovController(
             session,
@@ -194,6 +205,8 @@ def simulate(
             skip_settled=skip_settled,
             refill=scenario.demand.refill,
         )
+        if fcd:
+            ctrl.record_trajectories()
         for _ in range(round(run.duration / run.step_length)):
             try:
                 session.step()

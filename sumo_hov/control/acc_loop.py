@@ -89,6 +89,8 @@ class AccLoop:
         """Site index -> [integral of theta(a) a^2, of theta(-a) a^2] of the accelerations that
         site's merges caused (-1: caused by none)."""
         self.stats = LaneStats()
+        self.trace = None
+        """A :class:`sumo_hov.control.trace.Trace` recording each update in its windows, or None."""
         self.updates = 0
         """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
         self._d_prime = p.brake_factor * p.d_max
@@ -114,7 +116,7 @@ class AccLoop:
         d_max, a_max, v_max, length, d_prime = p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime
         dt, decay, gain, mid_lag = self.timing.dt, self.timing.decay, self.timing.gain, self.timing.mid_lag
         v_lo, v_hi = -_TOL, v_max + _TOL
-        stats, set_speed, leaving = self.stats, self._set_speed, self.leaving
+        stats, set_speed, leaving, trace = self.stats, self._set_speed, self.leaving, self.trace
         xs, vs = view.read(sorted({*todo, *(i + 1 for i in todo if i + 1 < n)}))
         acc, causes = [], []
         for i in todo:
@@ -142,13 +144,16 @@ class AccLoop:
                     stats.negative_gaps += 1
             else:
                 a_des = np.inf  # free road
-            a_des = min(max(a_des, -d_max), a_max)  # Eq. (3a)
+            a_des = a_eq1 = min(max(a_des, -d_max), a_max)  # Eq. (3a)
             if leaving and vid in leaving:
                 a_des = min(a_des, self._leave_demand(vid, v))
+            a_capped = a_des
             if overrides and i in overrides:
                 a_des = min(a_des, overrides[i])
             if braking and i in braking:
                 a_des = -d_prime
+            if trace is not None:
+                trace.av(vid, x, a, a_des, trace.av_rule(vid, a_eq1, a_capped, a_des, bool(braking) and i in braking))
             v_new, a_new = vehicle_step(v, a, a_des, dt, decay, gain, v_max)  # Eqs. (2), (3b)
             st.a = a_new
             if v_new != st.v_set:

@@ -77,6 +77,8 @@ class Attempt:
     release_at: float | None = None
     m_demand: float = 0.0
     """m's desired acceleration decided at the last tick in the region [m/s^2]."""
+    rule: str = ""
+    """The region rule that decided ``m_demand`` (``RegionDecision.rule``)."""
 
 
 @dataclass

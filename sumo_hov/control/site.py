@@ -22,6 +22,7 @@ from sumo_hov.control.release import ReleaseScan
 from sumo_hov.merge import (
     Arrival,
     SpeedLimits,
+    approach_demand,
     approach_step,
     expected_entry_speed,
     limited_approach_step,
@@ -97,6 +98,8 @@ class SiteLogic:
         """(x_m, v_m) of the ramp vehicle this step, while it is on the ramp."""
         self.m_lane = ""
         """The lane the ramp vehicle is on this step."""
+        self.trace = None
+        """A :class:`sumo_hov.control.trace.Trace` taking the queue's samples, or None."""
 
     # --- reading -------------------------------------------------------------------------
     def read_m(self) -> None:
@@ -127,6 +130,8 @@ class SiteLogic:
             if queue.length(t) <= 0:  # nothing to place, watch or move: the queue's sample is 0
                 if queue.sampled:
                     self.stats.queue_samples += 1
+                    if self.trace is not None:
+                        self.trace.queue(self.site.name, t, 0)
                 self.m = None
                 return _NO_COMMANDS
         out: list[Command] = []
@@ -140,6 +145,8 @@ class SiteLogic:
             self.read_m()  # the new head, if it is there already, is held from this step on
         heads = (att is not None and att.phase in (Phase.PLACED, Phase.WAITING)) + (self.next_attempt is not None)
         self.queue.sample(t, heads, self.stats)
+        if self.trace is not None and self.queue.sampled:
+            self.trace.queue(self.site.name, t, self.queue.length(t) + heads)
         if att is None or self.m is None:
             return out
         x_m, v_m = self.m
@@ -182,7 +189,7 @@ class SiteLogic:
         x_a, v_a = (view.x(j) - s0, view.v(j)) if a_id else (np.inf, p.v_max)
         x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (site.upstream_end, p.v_max)  # open lane's b
         d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._ramp[att.vid].a, site.merge_length, p)
-        att.m_demand = d.m_demand
+        att.m_demand, att.rule = d.m_demand, d.rule
         if d.b_demand is not None and b_id is not None:
             overrides[b_id] = min(d.b_demand, overrides.get(b_id, d.b_demand))
         if d.merge and self.m_lane in site.accel_lanes:  # not while on a junction's internal lane
@@ -273,6 +280,19 @@ class SiteLogic:
             state.v_set = target
             return SetSpeed(att.vid, target)
         return None
+
+    def trace_m(self, trace) -> None:
+        """Record m's state, demand and rule of this step into ``trace`` (before :meth:`command`)."""
+        att, p = self.attempt, self.p
+        x_m, v_m = self.m
+        a, phase = self._ramp[att.vid].a, att.phase
+        if phase is _WAITING:
+            a_des, rule = np.nan, "hold" if self._managed else "sumo"
+        elif phase is _APPROACH:
+            a_des, rule = (approach_demand(v_m, self._v_m0, p) if self.limits is None else np.nan), "approach"
+        else:
+            a_des, rule = att.m_demand, "merge" if phase is Phase.MERGING else att.rule
+        trace.ramp(self.site.name, att.vid, x_m, a, a_des, rule)
 
     def _emit(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
         self._events.append(event(t, self.site.name, kind, vid, x, v, **extra))

@@ -1,0 +1,238 @@
+"""Trajectories of one run: SUMO's floating-car data and the controller's states, as Parquet.
+
+With ``sumo-hov run --fcd`` (or :func:`fcd_options` and
+:meth:`sumo_hov.controller.HovController.record_trajectories` on a corridor of your own) a
+run folder gets three more files (:class:`sumo_hov.files.RunFolder`):
+
+- ``fcd.parquet``: SUMO's FCD (``--fcd-output`` ending in ``.parquet``, zstd-compressed),
+  every step, restricted by SUMO's ``--fcd-output.filter-edges.input-file`` to the edges of
+  each site's window (``fcd_edges.txt``) and by ``--fcd-output.attributes`` to time, id,
+  type, speed, acceleration, lane and lane position;
+- ``trace.parquet``: the controller's rows (:mod:`sumo_hov.control.trace`) in the same windows;
+- ``sites.json``: each site's x_g, L, s0, lane offsets and window, so both tables can be read
+  in the site's x.
+
+A site's window is the AV-lane lanes that overlap its stretch from x_g to x = L, whole
+(SUMO filters by edge), and all of its ramp lanes (the acceleration lane included). On the
+generated network that is the edges ``up`` (x from -upstream_length to 0), ``merge`` (0 to
+L) and ``ramp``; the downstream edge is left out.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sumo_hov.config import ModelParams
+from sumo_hov.control.trace import Trace, Window, window_lanes, window_of
+from sumo_hov.files import RunFolder, atomic_write
+
+FCD_ATTRIBUTES = ("type", "speed", "acceleration", "lane", "pos")
+"""What SUMO writes of each vehicle (besides time and id, which it always writes)."""
+
+
+def _edge(lane: str) -> str:
+    return lane.rpartition("_")[0]
+
+
+def window_edges(sites) -> list[str]:
+    """The edges FCD records: each site's window (:func:`sumo_hov.control.trace.window_lanes`)
+    and its ramp lanes' edges, junction internal edges included, in first-seen order."""
+    edges: dict[str, None] = {}
+    for site in sites:
+        lanes = window_lanes(site.av_lanes, site.s0, site.hold_x, site.merge_length)
+        for lane in [*lanes, *site.ramp_lanes]:
+            edges.setdefault(_edge(lane))
+    return list(edges)
+
+
+def fcd_options(folder: Path, sites) -> list[str]:
+    """SUMO options that write the FCD of the sites' windows to ``folder/fcd.parquet``
+    (writes the edge selection ``folder/fcd_edges.txt``). ``sites``: resolved
+    :class:`sumo_hov.site.MergeSite` objects (:func:`sumo_hov.site.resolve_sites` resolves a
+    user's SiteSpecs before SUMO starts with ``discovery.SumolibQueries``)."""
+    folder = Path(folder)
+    run = RunFolder(folder)
+    (run / run.FCD_EDGES).write_text("".join(f"edge:{e}\n" for e in window_edges(sites)), encoding="utf-8")
+    return [
+        "--fcd-output", str(run / run.FCD),
+        "--fcd-output.attributes", ",".join(FCD_ATTRIBUTES),
+        "--fcd-output.filter-edges.input-file", str(run / run.FCD_EDGES),
+        "--output.compression", "zstd",
+    ]  # fmt: skip
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def sites_record(sites, windows: tuple[Window, ...]) -> list[dict[str, Any]]:
+    """Each site's geometry and window as plain data (``sites.json``)."""
+    by_name = {w.site: w for w in windows}
+    return [
+        {
+            "name": site.name,
+            "s0": site.s0,
+            "hold_x": site.hold_x,
+            "merge_length": site.merge_length,
+            "s_lo": by_name[site.name].s_lo,
+            "s_hi": _finite(by_name[site.name].s_hi),
+            "av_lanes": dict(site.av_lanes),
+            "ramp_lanes": dict(site.ramp_lanes),
+        }
+        for site in sites
+    ]
+
+
+def write_trace(folder: Path, trace: Trace, sites, step_length: float, params, queues: dict[str, str]) -> None:
+    """Write ``trace.parquet``, ``queue.parquet`` and ``sites.json`` of a run (atomically,
+    each). ``params``: the run's ModelParams; ``queues``: site -> ``unlimited``, ``managed``
+    (Poisson arrivals) or ``demand`` (the user's own ramp demand)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    run = RunFolder(Path(folder))
+    cols = trace.columns()
+    table = pa.table(
+        {
+            "time": pa.array(cols["time"], pa.float64()),
+            "vehicle": pa.array(cols["vehicle"], pa.string()),
+            "site": pa.array(cols["site"], pa.string()),
+            "x": pa.array(cols["x"], pa.float64()),
+            "a": pa.array(cols["a"], pa.float64()),
+            "a_des": pa.array(cols["a_des"], pa.float64()),
+            "rule": pa.array(cols["rule"], pa.string()),
+        }
+    )
+    atomic_write(run / run.TRACE, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+    times, names, lengths = zip(*trace.queue_rows, strict=True) if trace.queue_rows else ((), (), ())
+    queue = pa.table({"time": pa.array(times, pa.float64()), "site": pa.array(names, pa.string()),
+                      "length": pa.array(lengths, pa.int64())})  # fmt: skip
+    atomic_write(run / run.QUEUE, lambda tmp: pq.write_table(queue, tmp, compression="zstd"))
+    record = {
+        "step_length": step_length,
+        "model": dataclasses.asdict(params),
+        "sites": [{**site, "queue": queues[site["name"]]} for site in sites_record(sites, trace.windows)],
+    }
+    text = json.dumps(record, indent=2) + "\n"
+    atomic_write(run / run.SITES, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def write_trajectories(folder: Path, ctrl) -> None:
+    """After a run of your own with :func:`fcd_options` and ``ctrl.record_trajectories()``:
+    write the controller's trace, the sites and the events into ``folder`` (what
+    ``sumo-hov show`` reads besides SUMO's ``fcd.parquet``)."""
+    from sumo_hov.runner import write_events
+
+    run = RunFolder(Path(folder))
+    if ctrl.trace is None:
+        raise ValueError("the controller recorded no trajectories: call ctrl.record_trajectories() before the run")
+    write_trace(run.path, ctrl.trace, [logic.site for logic in ctrl.sites], ctrl.dt, ctrl.p, queue_kinds(ctrl))
+    write_events(run / run.EVENTS, ctrl.events)
+
+
+def queue_kinds(ctrl) -> dict[str, str]:
+    """Each site's queue: ``unlimited`` (managed, no length), ``managed`` or ``demand``."""
+    return {
+        logic.site.name: ("demand" if not logic.queue.managed else "managed" if logic.queue.sampled else "unlimited")
+        for logic in ctrl.sites
+    }
+
+
+class NoTrajectoriesError(ValueError):
+    """A folder is not a run folder, or it holds no trajectories (run it with ``--fcd``)."""
+
+
+@dataclass(frozen=True)
+class Trajectories:
+    """The tables of one run folder, read in each site's x.
+
+    ``fcd``: time, vehicle, type, speed, acceleration, site, x, where (``av`` on the AV lane,
+    ``ramp`` on the site's ramp or acceleration lane), lane; one row per (time, vehicle, site)
+    inside that site's window. ``trace``: :data:`sumo_hov.control.trace.COLUMNS`. ``queue``:
+    time, site, length. ``events``: events.csv. ``sites``: sites.json's list; ``params``: the
+    run's ModelParams.
+    """
+
+    fcd: Any
+    trace: Any
+    queue: Any
+    events: Any
+    sites: list[dict[str, Any]]
+    params: Any
+    step_length: float
+
+    def site(self, name: str) -> dict[str, Any]:
+        for site in self.sites:
+            if site["name"] == name:
+                return site
+        raise KeyError(name)
+
+
+def check_folder(folder: Path) -> RunFolder:
+    """The run folder, if it holds what ``show`` draws from; else NoTrajectoriesError."""
+    run = RunFolder(Path(folder))
+    if not run.path.is_dir():
+        raise NoTrajectoriesError(f"{run.path}: no such folder")
+    if (run / run.INCOMPLETE).exists():
+        raise NoTrajectoriesError(f"{run.path}: incomplete run (see its {run.INCOMPLETE} file)")
+    if not (run / run.EVENTS).exists():
+        raise NoTrajectoriesError(f"{run.path}: not a run folder (no {run.EVENTS})")
+    for name in (run.FCD, run.TRACE, run.SITES):
+        if not (run / name).exists():
+            raise NoTrajectoriesError(f"{run.path}: no {name}: run it with sumo-hov run --fcd")
+    return run
+
+
+def _fcd_in_sites(raw, sites: list[dict[str, Any]], step_length: float):
+    """SUMO's FCD rows placed in each site's x (rows on lanes no site knows are dropped), on
+    the controller's clock: SUMO labels the state at the end of a step with the step's start,
+    the controller (and events.csv) with its end, so one step is added."""
+    import numpy as np
+    import pandas as pd
+
+    raw = raw.rename(columns=lambda c: c.removeprefix("timestep_").removeprefix("vehicle_")).rename(
+        columns={"id": "vehicle"}
+    )
+    raw["time"] = (raw["time"] + step_length).round(6)
+    frames = []
+    for site in sites:
+        s_hi = math.inf if site["s_hi"] is None else site["s_hi"]
+        av = raw["lane"].map(site["av_lanes"])
+        s = raw["pos"] + av
+        on_av = av.notna() & (s >= site["s_lo"]) & (s <= s_hi)
+        ramp = raw["lane"].map(site["ramp_lanes"])
+        on_ramp = ramp.notna() & ~on_av
+        x = np.where(on_av, s - site["s0"], raw["pos"] + ramp)
+        frame = raw.assign(site=site["name"], x=x, where=np.where(on_av, "av", "ramp"))[on_av | on_ramp]
+        frames.append(frame)
+    cols = ["time", "vehicle", "type", "speed", "acceleration", "site", "x", "where", "lane"]
+    out = pd.concat(frames, ignore_index=True) if frames else raw.iloc[:0]
+    return out[cols].sort_values(["site", "vehicle", "time"], kind="stable").reset_index(drop=True)
+
+
+def load(folder: Path) -> Trajectories:
+    """Read a run folder's trajectories (:func:`check_folder` first)."""
+    import pandas as pd
+
+    run = check_folder(folder)
+    record = json.loads((run / run.SITES).read_text(encoding="utf-8"))
+    sites = record["sites"]
+    fcd = _fcd_in_sites(pd.read_parquet(run / run.FCD), sites, record["step_length"])
+    trace = pd.read_parquet(run / run.TRACE)
+    trace["time"] = trace["time"].round(6)
+    queue = pd.read_parquet(run / run.QUEUE) if (run / run.QUEUE).exists() else None
+    events = pd.read_csv(run / run.EVENTS)
+    if events.empty and "site" not in events:
+        events = pd.DataFrame(columns=["time", "site", "event", "vehicle", "x"])
+    return Trajectories(fcd, trace, queue, events, sites, ModelParams(**record["model"]), record["step_length"])
+
+
+__all__ = [
+    "FCD_ATTRIBUTES", "NoTrajectoriesError", "Trajectories", "check_folder", "fcd_options", "load", "window_edges",
+    "window_of", "write_trace", "write_trajectories",
+]  # fmt: skip
