@@ -66,6 +66,21 @@ def fcd_options(folder: Path, sites) -> list[str]:
     ]  # fmt: skip
 
 
+def plugin_fcd_options(folder: Path, net, av_lanes, site_specs) -> list[str]:
+    """:func:`fcd_options` for a corridor of your own, before SUMO starts: the SiteSpecs are
+    resolved on the network file (``net``: a ``.net.xml`` path or a sumolib net read with its
+    internal lanes) as :func:`sumo_hov.plugin.attach` will resolve them in the simulation.
+
+        args = plugin_fcd_options(out, "my.net.xml", av_lanes, specs)
+        libsumo.start(["sumo", ..., *args]); ctrl = attach(libsumo, av_lanes, specs, ...)
+        ctrl.record_trajectories(); ...run...; write_trajectories(out, ctrl)
+    """
+    from sumo_hov.discovery import SumolibQueries
+    from sumo_hov.site import resolve_sites
+
+    return fcd_options(folder, resolve_sites(SumolibQueries(net), av_lanes, site_specs))
+
+
 def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
@@ -233,6 +248,6 @@ def load(folder: Path) -> Trajectories:
 
 
 __all__ = [
-    "FCD_ATTRIBUTES", "NoTrajectoriesError", "Trajectories", "check_folder", "fcd_options", "load", "window_edges",
-    "window_of", "write_trace", "write_trajectories",
+    "FCD_ATTRIBUTES", "NoTrajectoriesError", "Trajectories", "check_folder", "fcd_options", "load",
+    "plugin_fcd_options", "window_edges", "window_of", "write_trace", "write_trajectories",
 ]  # fmt: skip
