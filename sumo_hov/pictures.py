@@ -30,7 +30,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
 from sumo_hov.merge import s_a, s_b  # noqa: E402
-from sumo_hov.trajectories import Trajectories, load  # noqa: E402
+from sumo_hov.trajectories import Trajectories, load, states  # noqa: E402
 
 SPEED_CMAP = "turbo_r"
 """Speed colours: red slow, blue at v_max."""
@@ -48,6 +48,8 @@ MARKS = {
     "appendix_a_end": {"marker": "s", "color": "tab:orange", "label": "Appendix A end (b)"},
 }
 """How each kind of event is marked on the time-space diagram."""
+M_RULES = ("hold", "sumo", "approach", "eq5", "eq5+eq13", "eq14b", "eq14c", "eq15", "merge")
+"""The rules of a ramp vehicle m (trace rows from x_g until its merge)."""
 OVERVIEW_SAMPLES = 4800
 """Most samples per vehicle line drawn over the whole time axis (about two per pixel)."""
 
@@ -59,27 +61,14 @@ def site_events(traj: Trajectories, site: str, kind: str | None = None) -> pd.Da
     return (ev if kind is None else ev[ev["event"] == kind]).reset_index(drop=True)
 
 
-def _states(traj: Trajectories, site: str, vid: str, t0: float, t1: float) -> pd.DataFrame:
-    """A vehicle's FCD rows in [t0, t1] with the controller's a, a^d and rule; an AV-lane row
-    without a trace row is a settled AV (a = 0, rule acc), a ramp row without one is SUMO's."""
-    f = traj.fcd
-    rows = f[(f["site"] == site) & (f["vehicle"] == vid) & (f["time"] >= t0 - 1e-9) & (f["time"] <= t1 + 1e-9)]
-    tr = traj.trace
-    tr = tr[(tr["site"] == site) & (tr["vehicle"] == vid)][["time", "a", "a_des", "rule"]]
-    out = rows.merge(tr, on="time", how="left")
-    settled = out["rule"].isna() & (out["where"] == "av")
-    out.loc[settled, "a"] = 0.0
-    out["rule"] = out["rule"].where(~settled, "acc").fillna("sumo")
-    return out.reset_index(drop=True)
-
-
 def _disturbances(traj: Trajectories, site: str) -> pd.Series:
-    """Per merge of the site: v_max minus the lowest speed of its b (FCD) from m's release to
-    20 s after the merge (0 where the merge has no b)."""
+    """Per merge of the site: v_max minus the lowest speed of its b from m's release to 20 s
+    after the merge (the trace's every step and the FCD's samples; 0 where there is no b)."""
     merges = site_events(traj, site, "merge")
     releases = site_events(traj, site, "release").drop_duplicates("vehicle", keep="last").set_index("vehicle")["time"]
-    f = traj.fcd[traj.fcd["site"] == site]
-    by_vehicle = dict(tuple(f.groupby("vehicle")[["time", "speed"]]))
+    tr, f = traj.trace[traj.trace["site"] == site], traj.fcd[traj.fcd["site"] == site]
+    speeds = pd.concat([tr[["vehicle", "time", "v"]], f[["vehicle", "time", "speed"]].rename(columns={"speed": "v"})])
+    by_vehicle = dict(tuple(speeds.groupby("vehicle")[["time", "v"]]))
     out = []
     for _, row in merges.iterrows():
         b = row["b"]
@@ -88,8 +77,8 @@ def _disturbances(traj: Trajectories, site: str) -> pd.Series:
             out.append(0.0)
             continue
         t0 = releases.get(row["vehicle"], row["time"] - 20.0)
-        speeds = rows["speed"][(rows["time"] >= t0) & (rows["time"] <= row["time"] + 20.0)]
-        out.append(float(traj.params.v_max - speeds.min()) if len(speeds) else 0.0)
+        seen = rows["v"][(rows["time"] >= t0) & (rows["time"] <= row["time"] + 20.0)]
+        out.append(float(traj.params.v_max - seen.min()) if len(seen) else 0.0)
     return pd.Series(out, dtype=float)
 
 
@@ -143,14 +132,14 @@ def gap_functions(traj: Trajectories, site: str, window: dict[str, Any]) -> pd.D
     FCD positions and speeds (nan where a or b is not in the window: the open lane's S is
     not drawn)."""
     t0, t1 = window["release"], window["time"]
-    m = _states(traj, site, window["m"], t0, t1)[["time", "x", "speed"]]
+    m = states(traj, site, window["m"], t0, t1)[["time", "x", "speed"]]
     out = m.rename(columns={"x": "x_m", "speed": "v_m"})
     for role in ("a", "b"):
         vid = window[role]
         if vid is None:
             out[f"x_{role}"], out[f"v_{role}"] = np.nan, np.nan
             continue
-        rows = _states(traj, site, vid, t0, t1)[["time", "x", "speed"]]
+        rows = states(traj, site, vid, t0, t1)[["time", "x", "speed"]]
         out = out.merge(rows.rename(columns={"x": f"x_{role}", "speed": f"v_{role}"}), on="time", how="left")
     p = traj.params
     out["s_a"] = s_a(out["x_a"], out["v_a"], out["x_m"], out["v_m"], p)
@@ -257,11 +246,12 @@ def time_space(
 ) -> dict[str, Any]:  # fmt: skip
     """Draw the time-space diagram of one site into ``ax``.
 
-    The AV lane's vehicles (each a line coloured by speed), the ramp vehicles' paths from x_g
-    (thin black), and the site's events in ``t_range`` (default: the whole run) marked as in
-    :data:`MARKS`. ``stride`` thins the samples drawn (default: at most
-    :data:`OVERVIEW_SAMPLES` per line over the time axis); the speed colour bar takes its
-    room from ``colorbar_axes`` (default ``ax``).
+    The AV lane's vehicles (each a line coloured by speed; the FCD's samples), the ramp
+    vehicles' paths from x_g to the merge (thin black; the trace's every step), and the
+    site's events in ``t_range`` (default: the whole run) marked as in :data:`MARKS`.
+    ``stride`` thins the FCD samples drawn (default: at most :data:`OVERVIEW_SAMPLES` per
+    line over the time axis); the speed colour bar takes its room from ``colorbar_axes``
+    (default ``ax``).
 
     Returns:
         ``lines`` (AV lane: vehicle -> (t, x, speed) as drawn), ``ramp_paths`` (vehicle ->
@@ -279,12 +269,13 @@ def time_space(
             rec["merge_length"] if rec["s_hi"] is None else min(rec["s_hi"] - rec["s0"], rec["merge_length"]),
         )
     if stride is None:
-        stride = max(1, int((t_range[1] - t_range[0]) / OVERVIEW_SAMPLES / traj.step_length))
+        stride = max(1, int((t_range[1] - t_range[0]) / OVERVIEW_SAMPLES / traj.fcd_period))
     f = f[(f["time"] >= t_range[0]) & (f["time"] <= t_range[1])]
     av = f[(f["where"] == "av") & (f["x"] >= x_range[0] - 50.0) & (f["x"] <= x_range[1] + 50.0)]
-    ramp = f[(f["where"] == "ramp") & (f["x"] >= rec["hold_x"] - 1e-6)]
+    tr = traj.trace
+    ramp = tr[(tr["site"] == site) & tr["rule"].isin(M_RULES) & (tr["time"] >= t_range[0]) & (tr["time"] <= t_range[1])]
     lines = _lines(av, stride)
-    ramp_paths = _lines(ramp, stride)
+    ramp_paths = _lines(ramp.rename(columns={"v": "speed"}), 1)
     lc = _speed_lines(ax, lines, traj.params.v_max, linewidths=0.7)
     for t, x, _ in ramp_paths.values():
         ax.plot(t, x, color="black", linewidth=0.6, rasterized=True)
@@ -324,13 +315,13 @@ def merge_picture(traj: Trajectories, site: str, window: dict[str, Any], fig) ->
     rec = traj.site(site)
     ts = time_space(traj, site, axes[0], (t0, t1), (rec["hold_x"] - 50.0, rec["merge_length"]), stride=1,
                     colorbar_axes=list(axes))  # fmt: skip
-    states, rules = {}, {}
+    series, rules = {}, {}
     for role in ("a", "b", "m"):
         vid = window[role]
         if vid is None:
             continue
-        st = _states(traj, site, vid, t0, t1)
-        states[role], rules[role] = st, rule_spans(st)
+        st = states(traj, site, vid, t0, t1)
+        series[role], rules[role] = st, rule_spans(st)
         colour = ROLE_COLOURS[role]
         axes[0].plot(st["time"], st["x"], color=colour, linewidth=1.6, label=f"{role} = {vid}")
         axes[1].plot(st["time"], st["speed"], color=colour, label=f"{role} = {vid}")
@@ -371,7 +362,7 @@ def merge_picture(traj: Trajectories, site: str, window: dict[str, Any], fig) ->
         f"b's speed drop {window['disturbance']:.1f} m/s",
         fontsize=8,
     )
-    return {"window": window, "states": states, "gaps": gaps, "rules": rules, "time_space": ts}
+    return {"window": window, "states": series, "gaps": gaps, "rules": rules, "time_space": ts}
 
 
 def queue_picture(traj: Trajectories, site: str, fig) -> dict[str, Any]:

@@ -5,10 +5,12 @@ With ``sumo-hov run --fcd`` (or :func:`fcd_options` and
 run folder gets three more files (:class:`sumo_hov.files.RunFolder`):
 
 - ``fcd.parquet``: SUMO's FCD (``--fcd-output`` ending in ``.parquet``, zstd-compressed),
-  every step, restricted by SUMO's ``--fcd-output.filter-edges.input-file`` to the edges of
-  each site's window (``fcd_edges.txt``) and by ``--fcd-output.attributes`` to time, id,
-  type, speed, acceleration, lane and lane position;
-- ``trace.parquet``: the controller's rows (:mod:`sumo_hov.control.trace`) in the same windows;
+  once a second (``--device.fcd.period``, :data:`FCD_PERIOD`), restricted by SUMO's
+  ``--fcd-output.filter-edges.input-file`` to the edges of each site's window
+  (``fcd_edges.txt``) and by ``--fcd-output.attributes`` to time, id, speed, lane and lane
+  position;
+- ``trace.parquet``: the controller's rows (:mod:`sumo_hov.control.trace`) in the same
+  windows, every step, for every vehicle it computed (x, v, a, a^d, rule);
 - ``sites.json``: each site's x_g, L, s0, lane offsets and window, so both tables can be read
   in the site's x.
 
@@ -31,8 +33,12 @@ from sumo_hov.config import ModelParams
 from sumo_hov.control.trace import Trace, Window, window_lanes, window_of
 from sumo_hov.files import RunFolder, atomic_write
 
-FCD_ATTRIBUTES = ("type", "speed", "acceleration", "lane", "pos")
+FCD_ATTRIBUTES = ("speed", "lane", "pos")
 """What SUMO writes of each vehicle (besides time and id, which it always writes)."""
+FCD_PERIOD = 1.0
+"""[s] SUMO's FCD sampling: every step cost a run 10-30% more CPU time; the trace has every
+step of each vehicle the controller computed, and the others cruise at v_max, so
+:func:`states` rebuilds every vehicle's x and v at every step from the two."""
 
 
 def _edge(lane: str) -> str:
@@ -62,6 +68,7 @@ def fcd_options(folder: Path, sites) -> list[str]:
         "--fcd-output", str(run / run.FCD),
         "--fcd-output.attributes", ",".join(FCD_ATTRIBUTES),
         "--fcd-output.filter-edges.input-file", str(run / run.FCD_EDGES),
+        "--device.fcd.period", f"{FCD_PERIOD:g}",
         "--output.compression", "zstd",
     ]  # fmt: skip
 
@@ -118,6 +125,7 @@ def write_trace(folder: Path, trace: Trace, sites, step_length: float, params, q
             "vehicle": pa.array(cols["vehicle"], pa.string()),
             "site": pa.array(cols["site"], pa.string()),
             "x": pa.array(cols["x"], pa.float64()),
+            "v": pa.array(cols["v"], pa.float64()),
             "a": pa.array(cols["a"], pa.float64()),
             "a_des": pa.array(cols["a_des"], pa.float64()),
             "rule": pa.array(cols["rule"], pa.string()),
@@ -130,6 +138,7 @@ def write_trace(folder: Path, trace: Trace, sites, step_length: float, params, q
     atomic_write(run / run.QUEUE, lambda tmp: pq.write_table(queue, tmp, compression="zstd"))
     record = {
         "step_length": step_length,
+        "fcd_period": FCD_PERIOD,
         "model": dataclasses.asdict(params),
         "sites": [{**site, "queue": queues[site["name"]]} for site in sites_record(sites, trace.windows)],
     }
@@ -166,9 +175,9 @@ class NoTrajectoriesError(ValueError):
 class Trajectories:
     """The tables of one run folder, read in each site's x.
 
-    ``fcd``: time, vehicle, type, speed, acceleration, site, x, where (``av`` on the AV lane,
-    ``ramp`` on the site's ramp or acceleration lane), lane; one row per (time, vehicle, site)
-    inside that site's window. ``trace``: :data:`sumo_hov.control.trace.COLUMNS`. ``queue``:
+    ``fcd``: time, vehicle, speed, site, x, where (``av`` on the AV lane, ``ramp`` on the
+    site's ramp or acceleration lane), lane; one row per (FCD sample, vehicle, site) inside
+    that site's window. ``trace``: :data:`sumo_hov.control.trace.COLUMNS`. ``queue``:
     time, site, length. ``events``: events.csv. ``sites``: sites.json's list; ``params``: the
     run's ModelParams.
     """
@@ -180,6 +189,7 @@ class Trajectories:
     sites: list[dict[str, Any]]
     params: Any
     step_length: float
+    fcd_period: float
 
     def site(self, name: str) -> dict[str, Any]:
         for site in self.sites:
@@ -225,7 +235,7 @@ def _fcd_in_sites(raw, sites: list[dict[str, Any]], step_length: float):
         x = np.where(on_av, s - site["s0"], raw["pos"] + ramp)
         frame = raw.assign(site=site["name"], x=x, where=np.where(on_av, "av", "ramp"))[on_av | on_ramp]
         frames.append(frame)
-    cols = ["time", "vehicle", "type", "speed", "acceleration", "site", "x", "where", "lane"]
+    cols = ["time", "vehicle", "speed", "site", "x", "where", "lane"]
     out = pd.concat(frames, ignore_index=True) if frames else raw.iloc[:0]
     return out[cols].sort_values(["site", "vehicle", "time"], kind="stable").reset_index(drop=True)
 
@@ -244,10 +254,50 @@ def load(folder: Path) -> Trajectories:
     events = pd.read_csv(run / run.EVENTS)
     if events.empty and "site" not in events:
         events = pd.DataFrame(columns=["time", "site", "event", "vehicle", "x"])
-    return Trajectories(fcd, trace, queue, events, sites, ModelParams(**record["model"]), record["step_length"])
+    return Trajectories(fcd, trace, queue, events, sites, ModelParams(**record["model"]), record["step_length"],
+                        record["fcd_period"])  # fmt: skip
+
+
+STATE_COLUMNS = ("time", "x", "speed", "acceleration", "a", "a_des", "rule", "traced")
+
+
+def states(traj: Trajectories, site: str, vid: str, t0: float = -math.inf, t1: float = math.inf):
+    """One vehicle at every step it was inside a site's window, in [t0, t1]: time, x [m],
+    speed [m/s], acceleration [m/s^2] (SUMO's: the speed change over the step before, over
+    the step length), a, a_des, rule, traced.
+
+    Where the controller computed the vehicle (``traced``), x and speed are its trace rows;
+    in between they are interpolated linearly between the trace rows and the FCD samples.
+    That is exact for an AV on the AV lane, which is not computed only while it cruises at
+    v_max (a = 0, rule ``acc``); it is an interpolation of the 1 s samples for a ramp vehicle
+    SUMO drives to x_g (the user's demand; rule ``sumo``).
+    """
+    import numpy as np
+    import pandas as pd
+
+    dt = traj.step_length
+    f = traj.fcd[(traj.fcd["site"] == site) & (traj.fcd["vehicle"] == vid)]
+    tr = traj.trace[(traj.trace["site"] == site) & (traj.trace["vehicle"] == vid)]
+    samples = pd.concat([tr[["time", "x", "v"]].rename(columns={"v": "speed"}), f[["time", "x", "speed"]]])
+    samples = samples.drop_duplicates("time").sort_values("time")  # a trace row first
+    if samples.empty:
+        return pd.DataFrame(columns=list(STATE_COLUMNS))
+    first, last = float(samples["time"].iloc[0]), float(samples["time"].iloc[-1])
+    grid = np.round(first + dt * np.arange(round((last - first) / dt) + 1), 6)
+    out = pd.DataFrame({"time": grid})
+    out["x"] = np.interp(grid, samples["time"], samples["x"])
+    out["speed"] = np.interp(grid, samples["time"], samples["speed"])
+    out["acceleration"] = np.r_[np.nan, np.diff(out["speed"].to_numpy()) / dt]
+    out = out.merge(tr[["time", "a", "a_des", "rule"]], on="time", how="left")
+    out["traced"] = out["rule"].notna()
+    where = pd.merge_asof(out[["time"]], f[["time", "where"]].sort_values("time"), on="time", direction="nearest")
+    settled = ~out["traced"] & (where["where"].to_numpy() == "av")
+    out.loc[settled, "a"] = 0.0
+    out["rule"] = out["rule"].where(~settled, "acc").fillna("sumo")
+    return out[(out["time"] >= t0 - 1e-9) & (out["time"] <= t1 + 1e-9)].reset_index(drop=True)
 
 
 __all__ = [
     "FCD_ATTRIBUTES", "NoTrajectoriesError", "Trajectories", "check_folder", "fcd_options", "load",
-    "plugin_fcd_options", "window_edges", "window_of", "write_trace", "write_trajectories",
+    "plugin_fcd_options", "states", "window_edges", "window_of", "write_trace", "write_trajectories",
 ]  # fmt: skip

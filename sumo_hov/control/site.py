@@ -292,7 +292,7 @@ class SiteLogic:
             a_des, rule = (approach_demand(v_m, self._v_m0, p) if self.limits is None else np.nan), "approach"
         else:
             a_des, rule = att.m_demand, "merge" if phase is Phase.MERGING else att.rule
-        trace.ramp(self.site.name, att.vid, x_m, a, a_des, rule)
+        trace.ramp(self.site.name, att.vid, x_m, v_m, a, a_des, rule)
 
     def _emit(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
         self._events.append(event(t, self.site.name, kind, vid, x, v, **extra))

@@ -1,11 +1,12 @@
 """The controller's own per-vehicle states inside the trajectory window (``run --fcd``).
 
-SUMO's floating-car data (FCD) give every vehicle's lane, position, speed and acceleration;
+SUMO's floating-car data (FCD) give every vehicle's lane, position and speed, once a second;
 what only the controller knows is kept here, one row per (time, vehicle) it computed inside a
-site's window: the acceleration state a of Eq. (2) at the start of the step, the desired
-acceleration a^d held over the step (after Eq. 3a and every override) and the rule that set
-a^d (:data:`RULES`). An AV whose update was an exact no-op (settled: at v_max with a = 0,
-docs/PERFORMANCE.md) has no row; its a is 0 and its rule ``acc``.
+site's window, every step: x and the speed SUMO reported, the acceleration state a of Eq. (2)
+at the start of the step, the desired acceleration a^d held over the step (after Eq. 3a and
+every override) and the rule that set a^d (:data:`RULES`). An AV whose update was an exact
+no-op (settled: at v_max with a = 0, docs/PERFORMANCE.md) has no row; its a is 0, its rule
+``acc``, and it moves at v_max, so the FCD's samples give its x at every step exactly.
 
 The recorder is pure (no SUMO, no files); :mod:`sumo_hov.trajectories` writes it as Parquet.
 """
@@ -34,10 +35,11 @@ RULES = {
 }
 """Every value of the ``rule`` column, and what it means."""
 
-COLUMNS = ("time", "vehicle", "site", "x", "a", "a_des", "rule")
+COLUMNS = ("time", "vehicle", "site", "x", "v", "a", "a_des", "rule")
 """The trace table's columns: time [s], vehicle, site (name of the window), x [m] in that
-site's x, a [m/s^2] (Eq. 2's state at the start of the step), a_des [m/s^2] (nan where no
-demand is computed: m held, or a ramp whose speed limits bind), rule (:data:`RULES`)."""
+site's x, v [m/s] (SUMO's speed as the controller read it), a [m/s^2] (Eq. 2's state at the
+start of the step), a_des [m/s^2] (nan where no demand is computed: m held, or a ramp whose
+speed limits bind), rule (:data:`RULES`)."""
 
 
 @dataclass(frozen=True)
@@ -91,16 +93,16 @@ class Trace:
         """(time, site, vehicles queued at the ramp, the head included) at every decision tick
         of a site whose queue has a length (not an unlimited managed queue)."""
 
-    def av(self, vid: str, s: float, a: float, a_des: float, rule: str) -> None:
+    def av(self, vid: str, s: float, v: float, a: float, a_des: float, rule: str) -> None:
         """An AV-lane vehicle at ``s`` (corridor coordinate) computed this step."""
         for w in self.windows:
             if w.s_lo <= s <= w.s_hi:
-                self.rows.append((self.t, vid, w.site, s - w.s0, a, a_des, rule))
+                self.rows.append((self.t, vid, w.site, s - w.s0, v, a, a_des, rule))
                 return
 
-    def ramp(self, site: str, vid: str, x: float, a: float, a_des: float, rule: str) -> None:
+    def ramp(self, site: str, vid: str, x: float, v: float, a: float, a_des: float, rule: str) -> None:
         """A site's ramp vehicle m at ``x`` (the site's x) commanded this step."""
-        self.rows.append((self.t, vid, site, x, a, a_des, rule))
+        self.rows.append((self.t, vid, site, x, v, a, a_des, rule))
 
     def queue(self, site: str, t: float, length: int) -> None:
         """One sample of a site's queue length (the one SiteStats adds up)."""

@@ -49,6 +49,7 @@ def test_the_fcd_holds_the_merge_area_and_the_ramp_only_with_the_chosen_attribut
     folder = runs[1][1]
     raw = pd.read_parquet(folder / RunFolder.FCD)
     assert set(raw.columns) == {"timestep_time", "vehicle_id"} | {f"vehicle_{a}" for a in trajectories.FCD_ATTRIBUTES}
+    assert np.allclose(np.diff(np.unique(raw["timestep_time"])), trajectories.FCD_PERIOD)
     assert {lane.rpartition("_")[0] for lane in raw["vehicle_lane"]} <= {"up", "merge", "ramp"}
     assert raw["vehicle_lane"].str.startswith("down").sum() == 0 and (raw["vehicle_lane"] == "merge_3").any()
     assert (folder / RunFolder.FCD_EDGES).read_text().split() == ["edge:up", "edge:merge", "edge:ramp"]
@@ -60,10 +61,31 @@ def test_the_trace_is_on_the_fcds_clock_and_positions_inside_the_window(drawn):
     assert set(tr["rule"]) <= set(RULES)
     assert tr["x"].between(-1000.0, 500.0).all()
     joined = tr.merge(traj.fcd, on=["time", "vehicle", "site"], suffixes=("", "_fcd"))
-    assert len(joined) == len(tr)  # every row the controller computed is in SUMO's FCD at that time
+    periods = (tr["time"] - traj.step_length) / trajectories.FCD_PERIOD
+    sampled = np.isclose(periods, np.round(periods), atol=1e-6)
+    assert len(joined) == sampled.sum() > 100  # every row at a sample of SUMO's FCD is there
     assert np.allclose(joined["x"], joined["x_fcd"], atol=1e-5)  # SUMO writes 6 decimals
+    assert np.allclose(joined["v"], joined["speed"], atol=1e-5)
     p = traj.params
     assert (tr["a_des"].dropna() <= p.a_max).all() and (tr["a_des"].dropna() >= -p.brake_factor * p.d_max).all()
+
+
+def test_every_step_of_an_av_is_rebuilt_from_the_trace_and_the_fcd_samples(drawn):
+    """Between its trace rows an AV cruises at v_max: the rebuilt speed is v_max there, x runs
+    on at v_max per step, and at the FCD's samples x is SUMO's."""
+    traj = drawn[0]
+    p, dt = traj.params, traj.step_length
+    vehicles = traj.trace.loc[traj.trace["vehicle"].str.startswith("av"), "vehicle"].unique()[:15]
+    for vid in vehicles:
+        st = trajectories.states(traj, "ramp", vid)
+        assert np.allclose(np.diff(st["time"]), dt)
+        cruising = st[~st["traced"]]
+        assert (cruising["speed"] == p.v_max).all() and (cruising["a"] == 0.0).all()
+        assert set(cruising["rule"]) <= {"acc"}
+        steps = np.diff(st["x"].to_numpy())[~st["traced"].to_numpy()[1:]]
+        assert np.allclose(steps, p.v_max * dt, atol=1e-5)
+        fcd = traj.fcd[(traj.fcd["vehicle"] == vid)].merge(st, on="time", suffixes=("", "_rebuilt"))
+        assert len(fcd) > 10 and np.allclose(fcd["x"], fcd["x_rebuilt"], atol=1e-5)
 
 
 def test_every_merge_is_the_gate_rule_in_the_trace_and_every_appendix_a_braking_is_there(drawn):
@@ -88,7 +110,7 @@ def test_the_time_space_diagram_marks_every_event_and_each_line_runs_forward(dra
     assert len(ts["lines"]) > 50
     for t, x, v in [*ts["lines"].values(), *ts["ramp_paths"].values()]:
         assert np.all(np.diff(t) > 0) and np.all(np.diff(x) >= -1e-9) and np.all(v >= 0)
-    # every ramp vehicle released is drawn from x_g
+    # every ramp vehicle released is drawn from x_g, every step it was on the ramp
     released = set(ev.loc[ev["event"] == "release", "vehicle"])
     assert released <= set(ts["ramp_paths"])
     assert all(ts["ramp_paths"][m][1][0] == pytest.approx(-150.0, abs=1e-6) for m in released)
