@@ -153,9 +153,7 @@ class AccLoop:
             if braking and i in braking:
                 a_des = -d_prime
             if trace is not None:
-                trace.av(
-                    vid, x, v, a, a_des, trace.av_rule(vid, a_eq1, a_capped, a_des, bool(braking) and i in braking)
-                )
+                trace.av(vid, x, v, a, a_des, a_eq1, a_capped, bool(braking) and i in braking)
             v_new, a_new = vehicle_step(v, a, a_des, dt, decay, gain, v_max)  # Eqs. (2), (3b)
             st.a = a_new
             if v_new != st.v_set:

@@ -93,10 +93,14 @@ class Trace:
         """(time, site, vehicles queued at the ramp, the head included) at every decision tick
         of a site whose queue has a length (not an unlimited managed queue)."""
 
-    def av(self, vid: str, s: float, v: float, a: float, a_des: float, rule: str) -> None:
-        """An AV-lane vehicle at ``s`` (corridor coordinate) computed this step."""
+    def av(self, vid: str, s: float, v: float, a: float, a_des: float, a_eq1: float, a_capped: float,
+           braking: bool) -> None:  # fmt: skip
+        """An AV-lane vehicle at ``s`` (corridor coordinate) computed this step: its rule is
+        :meth:`av_rule` of the demands ``a_eq1`` (Eqs. 1, 3a), ``a_capped`` (after a leave
+        cap) and ``a_des`` (after overrides and Appendix A)."""
         for w in self.windows:
             if w.s_lo <= s <= w.s_hi:
+                rule = self.av_rule(vid, a_eq1, a_capped, a_des, braking)
                 self.rows.append((self.t, vid, w.site, s - w.s0, v, a, a_des, rule))
                 return
 

@@ -28,9 +28,9 @@ def test_a_window_takes_every_lane_that_overlaps_x_g_to_l_and_no_other():
 def test_the_trace_keeps_av_rows_inside_a_window_in_that_sites_x():
     trace = Trace([Window("west", 1000.0, 0.0, 1500.0), Window("east", 3000.0, 2000.0, 3500.0)])
     trace.t = 12.3
-    trace.av("v1", 1200.0, 38.0, 0.5, 1.0, "acc")
-    trace.av("v2", 1800.0, 38.0, 0.0, 0.0, "acc")  # between the windows: not kept
-    trace.av("v3", 3500.0, 30.0, -1.0, -2.0, "eq13")  # on the upper bound: kept
+    trace.av("v1", 1200.0, 38.0, 0.5, 1.0, 1.0, 1.0, False)
+    trace.av("v2", 1800.0, 38.0, 0.0, 0.0, 0.0, 0.0, False)  # between the windows: not kept
+    trace.av("v3", 3500.0, 30.0, -1.0, -2.0, 0.5, 0.5, False)  # on the upper bound: kept
     trace.ramp("east", "m", -150.0, 0.0, 0.0, math.nan, "hold")
     cols = trace.columns()
     assert list(cols) == list(COLUMNS)
@@ -38,6 +38,7 @@ def test_the_trace_keeps_av_rows_inside_a_window_in_that_sites_x():
     assert cols["site"] == ["west", "east", "east"]
     assert cols["x"] == [200.0, 500.0, -150.0]
     assert cols["v"] == [38.0, 30.0, 0.0]
+    assert cols["rule"] == ["acc", "eq13", "hold"]
     assert cols["time"] == [12.3] * 3
 
 
