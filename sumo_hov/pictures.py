@@ -50,6 +50,8 @@ MARKS = {
 """How each kind of event is marked on the time-space diagram."""
 M_RULES = ("hold", "sumo", "approach", "eq5", "eq5+eq13", "eq14b", "eq14c", "eq15", "merge")
 """The rules of a ramp vehicle m (trace rows from x_g until its merge)."""
+DETAIL_SPAN = 300.0
+"""[s] The time span of the time-space diagram's detail panel (around the merge drawn)."""
 OVERVIEW_SAMPLES = 4800
 """Most samples per vehicle line drawn over the whole time axis (about two per pixel)."""
 
@@ -243,6 +245,7 @@ def _site_lines(ax, site_rec: dict) -> None:
 def time_space(
     traj: Trajectories, site: str, ax, t_range: tuple[float, float] | None = None,
     x_range: tuple[float, float] | None = None, stride: int | None = None, colorbar_axes=None,
+    linewidth: float = 0.7,
 ) -> dict[str, Any]:  # fmt: skip
     """Draw the time-space diagram of one site into ``ax``.
 
@@ -276,7 +279,7 @@ def time_space(
     ramp = tr[(tr["site"] == site) & tr["rule"].isin(M_RULES) & (tr["time"] >= t_range[0]) & (tr["time"] <= t_range[1])]
     lines = _lines(av, stride)
     ramp_paths = _lines(ramp.rename(columns={"v": "speed"}), 1)
-    lc = _speed_lines(ax, lines, traj.params.v_max, linewidths=0.7)
+    lc = _speed_lines(ax, lines, traj.params.v_max, linewidths=linewidth)
     for t, x, _ in ramp_paths.values():
         ax.plot(t, x, color="black", linewidth=0.6, rasterized=True)
     _site_lines(ax, rec)
@@ -399,28 +402,62 @@ def queue_picture(traj: Trajectories, site: str, fig) -> dict[str, Any]:
     return {"wait": waits, "waits_at_release": at_release, "length": length, "queue": kind}
 
 
+PNG_DPI, SVG_RASTER_DPI = 100, 60
+"""Resolution of the PNGs, and of the vehicle lines rasterized inside the SVGs (the rest of an
+SVG is vector): a run of thousands of vehicles stays a file of a few hundred kB."""
+
+
+def _palette(png: Path) -> None:
+    """Store a PNG with a 256-colour palette (Pillow, matplotlib's own dependency): a third
+    of the size for the same picture."""
+    from PIL import Image
+
+    with Image.open(png) as img:
+        small = img.convert("RGB").quantize(colors=256)
+    small.save(png, optimize=True)
+
+
 def _save(fig, path: Path) -> list[Path]:
     out = []
-    for ext in ("png", "svg"):
+    for ext, dpi in (("png", PNG_DPI), ("svg", SVG_RASTER_DPI)):
         target = path.with_suffix(f".{ext}")
-        fig.savefig(target, dpi=110)
+        fig.savefig(target, dpi=dpi)
         out.append(target)
+    _palette(out[0])
     plt.close(fig)
     return out
 
 
 def draw_site(traj: Trajectories, site: str, out_dir: Path, merge: int | None = None) -> tuple[dict, list[Path]]:
     """The three pictures of one site into ``out_dir`` (``time_space-<site>``,
-    ``merge-<site>``, ``queue-<site>``, .png and .svg); returns (their data, the files)."""
+    ``merge-<site>``, ``queue-<site>``, .png and .svg); returns (their data, the files).
+
+    The time-space diagram has the whole run and, for a run longer than 1.5
+    :data:`DETAIL_SPAN`, a second panel of DETAIL_SPAN around the merge drawn
+    (``time_space_detail``)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     data, files = {}, []
-    fig, ax = plt.subplots(figsize=(13, 5), layout="constrained")
-    data["time_space"] = time_space(traj, site, ax)
+    has_merges = not site_events(traj, site, "merge").empty
+    window = merge_window(traj, site, merge) if has_merges else None
+    f = traj.fcd[traj.fcd["site"] == site]
+    t_min, t_max = (float(f["time"].min()), float(f["time"].max())) if len(f) else (0.0, 1.0)
+    detail = t_max - t_min > 1.5 * DETAIL_SPAN
+    fig, axes = plt.subplots(2 if detail else 1, 1, figsize=(13, 9 if detail else 5), layout="constrained",
+                             squeeze=False)  # fmt: skip
+    ax = axes[0, 0]
+    data["time_space"] = time_space(traj, site, ax, linewidth=0.25 if detail else 0.7)
     ax.set_title(f"site {site}: the AV lane around the merge region, the ramp vehicles from x_g", fontsize=9)
+    if detail:
+        centre = window["time"] if window is not None else 0.5 * (t_min + t_max)
+        lo = min(max(t_min, centre - 0.5 * DETAIL_SPAN), t_max - DETAIL_SPAN)
+        data["time_space_detail"] = time_space(traj, site, axes[1, 0], (lo, lo + DETAIL_SPAN))
+        ax.axvspan(lo, lo + DETAIL_SPAN, color="tab:orange", alpha=0.12, zorder=0)
+        axes[1, 0].set_title(
+            f"{DETAIL_SPAN:g} s of it (shaded above), around the merge drawn in merge-{site}", fontsize=9
+        )
     files += _save(fig, out_dir / f"time_space-{site}")
-    if not site_events(traj, site, "merge").empty:
-        window = merge_window(traj, site, merge)
+    if has_merges:
         fig = plt.figure(figsize=(10, 10), layout="constrained")
         data["merge"] = merge_picture(traj, site, window, fig)
         files += _save(fig, out_dir / f"merge-{site}")

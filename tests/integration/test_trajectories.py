@@ -114,6 +114,11 @@ def test_the_time_space_diagram_marks_every_event_and_each_line_runs_forward(dra
     released = set(ev.loc[ev["event"] == "release", "vehicle"])
     assert released <= set(ts["ramp_paths"])
     assert all(ts["ramp_paths"][m][1][0] == pytest.approx(-150.0, abs=1e-6) for m in released)
+    # a part of the run: the events in it, the lines cut to it
+    part = pictures.time_space(traj, "ramp", pictures.plt.figure().add_subplot(), (100.0, 200.0))
+    inside = ev[(ev["time"] >= 100.0) & (ev["time"] <= 200.0)]
+    assert len(part["marks"]["merge"]) == (inside["event"] == "merge").sum() > 0
+    assert all(t.min() >= 100.0 and t.max() <= 200.0 for t, _, _ in part["lines"].values())
     names = {p.name for p in out["files"]["ramp"]}
     assert names == {f"{kind}-ramp.{ext}" for kind in ("time_space", "merge", "queue") for ext in ("png", "svg")}
     assert all((folder / name).stat().st_size > 10_000 for name in names)
