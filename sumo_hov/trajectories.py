@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from sumo_hov.config import ModelParams
-from sumo_hov.control.trace import Trace, Window, window_lanes, window_of
+from sumo_hov.control.trace import COLUMNS, Trace, Window, window_lanes, window_of
 from sumo_hov.files import RunFolder, atomic_write
 
 FCD_ATTRIBUTES = ("speed", "lane", "pos")
@@ -110,6 +110,26 @@ def sites_record(sites, windows: tuple[Window, ...]) -> list[dict[str, Any]]:
     ]
 
 
+def _column(values, kind: str):
+    """An Arrow array from a list, built from its buffers: ``pa.array`` on a list imports
+    pandas at its first call (0.3 s, a tenth of a short run's cost)."""
+    import numpy as np
+    import pyarrow as pa
+
+    if kind == "string":
+        encoded = [v.encode() for v in values]
+        offsets = np.zeros(len(encoded) + 1, dtype=np.int32)
+        np.cumsum([len(e) for e in encoded], out=offsets[1:])
+        buffers = [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))]
+        return pa.Array.from_buffers(pa.string(), len(encoded), buffers)
+    arr = np.asarray(values, dtype=np.float64 if kind == "float" else np.int64)
+    return pa.Array.from_buffers(pa.float64() if kind == "float" else pa.int64(), len(arr), [None, pa.py_buffer(arr)])
+
+
+TRACE_KINDS = {"time": "float", "vehicle": "string", "site": "string", "x": "float", "v": "float", "a": "float",
+               "a_des": "float", "rule": "string"}  # fmt: skip
+
+
 def write_trace(folder: Path, trace: Trace, sites, step_length: float, params, queues: dict[str, str]) -> None:
     """Write ``trace.parquet``, ``queue.parquet`` and ``sites.json`` of a run (atomically,
     each). ``params``: the run's ModelParams; ``queues``: site -> ``unlimited``, ``managed``
@@ -119,22 +139,11 @@ def write_trace(folder: Path, trace: Trace, sites, step_length: float, params, q
 
     run = RunFolder(Path(folder))
     cols = trace.columns()
-    table = pa.table(
-        {
-            "time": pa.array(cols["time"], pa.float64()),
-            "vehicle": pa.array(cols["vehicle"], pa.string()),
-            "site": pa.array(cols["site"], pa.string()),
-            "x": pa.array(cols["x"], pa.float64()),
-            "v": pa.array(cols["v"], pa.float64()),
-            "a": pa.array(cols["a"], pa.float64()),
-            "a_des": pa.array(cols["a_des"], pa.float64()),
-            "rule": pa.array(cols["rule"], pa.string()),
-        }
-    )
+    table = pa.Table.from_arrays([_column(cols[name], TRACE_KINDS[name]) for name in COLUMNS], names=list(COLUMNS))
     atomic_write(run / run.TRACE, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
     times, names, lengths = zip(*trace.queue_rows, strict=True) if trace.queue_rows else ((), (), ())
-    queue = pa.table({"time": pa.array(times, pa.float64()), "site": pa.array(names, pa.string()),
-                      "length": pa.array(lengths, pa.int64())})  # fmt: skip
+    queue = pa.Table.from_arrays([_column(times, "float"), _column(names, "string"), _column(lengths, "int")],
+                                 names=["time", "site", "length"])  # fmt: skip
     atomic_write(run / run.QUEUE, lambda tmp: pq.write_table(queue, tmp, compression="zstd"))
     record = {
         "step_length": step_length,
