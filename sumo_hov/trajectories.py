@@ -36,9 +36,9 @@ from sumo_hov.files import RunFolder, atomic_write
 FCD_ATTRIBUTES = ("speed", "lane", "pos")
 """What SUMO writes of each vehicle (besides time and id, which it always writes)."""
 FCD_PERIOD = 1.0
-"""[s] SUMO's FCD sampling: every step cost a run 10-30% more CPU time; the trace has every
-step of each vehicle the controller computed, and the others cruise at v_max, so
-:func:`states` rebuilds every vehicle's x and v at every step from the two."""
+"""[s] SUMO's FCD sampling: every step made a run much dearer (docs/PERFORMANCE.md); the trace
+has every step of each vehicle the controller computed, and the others cruise at v_max, so
+:func:`states` rebuilds every AV's x and v at every step from the two."""
 
 
 def _edge(lane: str) -> str:
