@@ -63,7 +63,7 @@ def site_events(traj: Trajectories, site: str, kind: str | None = None) -> pd.Da
     return (ev if kind is None else ev[ev["event"] == kind]).reset_index(drop=True)
 
 
-def _disturbances(traj: Trajectories, site: str) -> pd.Series:
+def disturbances(traj: Trajectories, site: str) -> pd.Series:
     """Per merge of the site: v_max minus the lowest speed of its b from m's release to 20 s
     after the merge (the trace's every step and the FCD's samples; 0 where there is no b)."""
     merges = site_events(traj, site, "merge")
@@ -108,7 +108,7 @@ def merge_window(
     merges = site_events(traj, site, "merge")
     if merges.empty:
         raise ValueError(f"site {site!r}: no merges in this run")
-    disturbance = _disturbances(traj, site)
+    disturbance = disturbances(traj, site)
     if merge is None:
         merge = int(disturbance.to_numpy().argmax())
     elif not 0 <= merge < len(merges):
@@ -130,9 +130,9 @@ def merge_window(
 
 
 def gap_functions(traj: Trajectories, site: str, window: dict[str, Any]) -> pd.DataFrame:
-    """S_a and S_b (Eq. 4) of the merge's a, b and m from m's release to the merge, from the
-    FCD positions and speeds (nan where a or b is not in the window: the open lane's S is
-    not drawn)."""
+    """S_a and S_b (Eq. 4) of the merge's a, b and m at every step from m's release to the
+    merge, from their rebuilt positions and speeds (:func:`sumo_hov.trajectories.states`;
+    nan where a or b is missing: the open lane's S is not drawn)."""
     t0, t1 = window["release"], window["time"]
     m = states(traj, site, window["m"], t0, t1)[["time", "x", "speed"]]
     out = m.rename(columns={"x": "x_m", "speed": "v_m"})
@@ -149,12 +149,13 @@ def gap_functions(traj: Trajectories, site: str, window: dict[str, Any]) -> pd.D
     return out[["time", "s_a", "s_b"]]
 
 
-def rule_spans(states: pd.DataFrame) -> list[tuple[float, float, str]]:
-    """Runs of one rule in a vehicle's rows: (first time, last time, rule)."""
-    if states.empty:
+def rule_spans(rows: pd.DataFrame) -> list[tuple[float, float, str]]:
+    """Runs of one rule in a vehicle's rows (:func:`sumo_hov.trajectories.states`): (first
+    time, last time, rule)."""
+    if rows.empty:
         return []
-    rules = states["rule"].to_numpy()
-    times = states["time"].to_numpy()
+    rules = rows["rule"].to_numpy()
+    times = rows["time"].to_numpy()
     starts = np.flatnonzero(np.r_[True, rules[1:] != rules[:-1]])
     ends = np.r_[starts[1:] - 1, len(rules) - 1]
     return [(float(times[i]), float(times[j]), str(rules[i])) for i, j in zip(starts, ends, strict=True)]
@@ -230,8 +231,8 @@ def _event_marks(traj, site, t_range, ax) -> dict[str, np.ndarray]:
 
 
 def _x_at(traj, site: str, vid: str, t: float) -> float:
-    f = traj.fcd
-    rows = f[(f["site"] == site) & (f["vehicle"] == vid) & (f["time"] <= t + 1e-9)]
+    """A vehicle's last x at or before ``t`` (nan if it was never in the site's window)."""
+    rows = states(traj, site, vid, t1=t)
     return float(rows["x"].iloc[-1]) if len(rows) else np.nan
 
 
@@ -389,11 +390,14 @@ def queue_picture(traj: Trajectories, site: str, fig) -> dict[str, Any]:
     waits = head_waits(traj, site)
     at_release = release_waits(traj, site)
     ends = at_release.set_index("vehicle")
+    segments = []  # the wait grows with t: a straight line from 0 to the release (or the last step seen)
     for vid, rows in waits.groupby("vehicle", sort=False):
-        t, w = rows["time"].to_list(), rows["wait"].to_list()
-        if vid in ends.index:  # up to the release
-            t, w = [*t, float(ends.at[vid, "time"])], [*w, float(ends.at[vid, "wait"])]
-        ax_wait.plot(t, w, color="tab:red", linewidth=0.8)
+        t_end, w_end = (
+            (ends.at[vid, "time"], ends.at[vid, "wait"]) if vid in ends.index else rows.iloc[-1][["time", "wait"]]
+        )
+        segments.append([(float(rows["time"].iloc[0]), 0.0), (float(t_end), float(w_end))])
+    ax_wait.add_collection(LineCollection(segments, colors="tab:red", linewidths=0.8))
+    ax_wait.autoscale_view()
     ax_wait.scatter(at_release["time"], at_release["wait"], s=8, color="tab:red", zorder=3, label="release")
     ax_wait.legend(loc="upper right", fontsize=7)
     ax_wait.set_ylabel("head-of-queue wait [s]")

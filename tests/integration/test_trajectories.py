@@ -130,7 +130,7 @@ def test_the_merge_picture_is_the_largest_disturbance_and_its_gate_as_at_the_mer
     window = mp["window"]
     merges = pictures.site_events(traj, "ramp", "merge")
     assert window["m"] == merges.loc[window["index"], "vehicle"]
-    drops = pictures._disturbances(traj, "ramp")
+    drops = pictures.disturbances(traj, "ramp")
     assert window["disturbance"] == drops.max() > 0.5
     # S_a and S_b from the FCD at the merge step are what the controller decided on
     at_merge = mp["gaps"].set_index("time").loc[window["time"]]
@@ -176,6 +176,14 @@ def test_show_refuses_a_folder_without_trajectories_with_exit_2_and_one_line(run
     assert "not a run folder" in capsys.readouterr().err
     assert main(["show", str(runs[1][1]), "--merge", "999", "--out", str(tmp_path / "p")]) == 2
     assert "merges" in capsys.readouterr().err
+    assert main(["show", str(runs[1][1]), "--site", "nowhere", "--out", str(tmp_path / "p")]) == 2
+    assert "ramp" in capsys.readouterr().err
+    (runs[1][1] / RunFolder.INCOMPLETE).write_text("started\n")
+    try:
+        assert main(["show", str(runs[1][1])]) == 2
+        assert "incomplete" in capsys.readouterr().err
+    finally:
+        (runs[1][1] / RunFolder.INCOMPLETE).unlink()
 
 
 def test_show_draws_every_site_of_a_plugin_corridor_from_its_trajectories(tmp_path):
