@@ -315,6 +315,8 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(f"{path}: no such file") from None
     except (OSError, UnicodeDecodeError) as err:
         raise ConfigError(f"{path}: cannot read: {err}") from None
+    except ValueError as err:  # a path with a NUL byte (open refuses it before any OSError)
+        raise ConfigError(f"{str(path)!r}: cannot read: {err}") from None
 
 
 def parse_assignment(text: str) -> tuple[str, Any]:

@@ -190,3 +190,8 @@ def test_the_cli_table_the_sweep_columns_and_the_report_come_from_the_registry()
     assert [row[0] for row in cli.TABLE] == [m.key for m in METRICS if m.cli]
     assert keys("sweep") == batch.METRICS and "t_ave_s" in batch.METRICS and "wall_time_s" not in batch.METRICS
     assert [key for key, _, _ in plots.REPORT_METRICS] == list(keys("report"))
+
+
+def test_a_scenario_path_with_a_nul_byte_is_a_config_error_not_a_crash():
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_scenario("s\x00.toml")
