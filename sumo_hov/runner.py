@@ -125,18 +125,23 @@ def run_scenario(
     gui: bool = False,
     on_step: Callable[[float], None] | None = None,
     extra_args: list[str] | None = None,
+    observer: Callable[[Session], None] | None = None,
 ) -> dict[str, Any]:
     """Run one scenario into folder ``out`` and return its metrics (also in result.json).
 
     ``on_step`` is called with the step length after every step (progress bars);
-    ``extra_args`` are further SUMO options, e.g. ``["--fcd-output", "fcd.xml"]``.
+    ``extra_args`` are further SUMO options, e.g. ``["--fcd-output", "fcd.xml"]``;
+    ``observer`` is called with the session after every step, after the controller
+    (observe-only accounting, ``sumo-hov compare``).
     """
     out = Path(out)
     started = time.perf_counter(), time.process_time()
     try:
         spec, cfg = prepare(scenario, out)
         backend = "traci" if gui else scenario.run.backend
-        ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args)
+        ctrl = simulate(
+            scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args, observer=observer
+        )
         result = collect_metrics(scenario, out, ctrl)
     except BaseException as err:
         RunFolder(out).fail(err)
@@ -163,6 +168,7 @@ def simulate(
     on_step: Callable[[float], None] | None = None,
     extra_args: list[str] | None = None,
     skip_settled: bool = True,
+    observer: Callable[[Session], None] | None = None,
 ) -> HovController:
     """Run SUMO on prepared files under the controller; return the controller (its sums and events).
 
@@ -200,6 +206,8 @@ def simulate(
             except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise several types
                 raise SumoError(f"step at t = {session.time():.1f} s: {err}") from err
             ctrl.step()
+            if observer is not None:
+                observer(session)
             if on_step is not None:
                 on_step(run.step_length)
     return ctrl

@@ -283,6 +283,14 @@ class Session:
         per_lane = [tuple(sorted(ids, key=self._get_pos)) for ids in map(self._get_lane_ids, lanes)]
         return sum(per_lane, ()), [len(ids) for ids in per_lane]
 
+    def lane_states(self, lanes: dict[str, float]) -> list[tuple[str, str, float, float]]:
+        """(vehicle, lane, s, speed) of every vehicle on ``lanes`` (lane -> offset of its
+        start in s), read directly (observe-only: ``sumo_hov.observe``), sorted by s."""
+        pos, speed, ids = self._get_pos, self._get_speed, self._get_lane_ids
+        out = [(vid, lane, pos(vid) + offset, speed(vid)) for lane, offset in lanes.items() for vid in ids(lane)]
+        out.sort(key=lambda row: row[2])
+        return out
+
     def lane_counts(self, lanes: tuple[str, ...]) -> list[int]:
         """How many vehicles are on each of ``lanes`` (cheaper than their IDs)."""
         return list(map(self._get_lane_count, lanes))
