@@ -137,14 +137,22 @@ def _vtype(type_id: str, vclass: str, p: ModelParams, **extra: str) -> str:
     return "    <vType " + " ".join(f'{k}="{v}"' for k, v in attrs.items()) + "/>"
 
 
-def routes_xml(scenario: Scenario, spec: NetworkSpec, schedule: PlatoonSchedule, av_model: str = "") -> str:
+def routes_xml(
+    scenario: Scenario, spec: NetworkSpec, schedule: PlatoonSchedule, av_model: str = "",
+    av_attrs: dict[str, str] | None = None, insertion_checks: bool = False,
+) -> str:  # fmt: skip
     """The route file: vTypes, the two routes, the mainline platoons, background flows.
 
-    ``av_model`` sets the AVs' SUMO car-following model (for the plain-SUMO benchmark);
-    under the controller SUMO's model never moves an AV.
+    ``av_model`` sets the AVs' SUMO car-following model (for the plain-SUMO benchmark), and
+    ``av_attrs`` further attributes of both AV vTypes (SUMO's own merging, sumo_hov.baseline);
+    under the controller SUMO's model never moves an AV. The mainline AVs are inserted without
+    SUMO's insertion checks (exactly on schedule) unless ``insertion_checks``: then SUMO delays
+    an insertion that would not be safe (a queue reaching back to the network's start).
     """
+    checks = "" if insertion_checks else ' insertionChecks="none"'
     p, run = scenario.model, scenario.run
     av_extra = {"carFollowModel": av_model} if av_model else {}
+    av_extra.update(av_attrs or {})
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         "<routes>",
@@ -164,14 +172,15 @@ def routes_xml(scenario: Scenario, spec: NetworkSpec, schedule: PlatoonSchedule,
     for i, (t, x) in enumerate(zip(depart, pos, strict=True)):
         lines.append(
             f'    <vehicle id="{MAIN_PREFIX}{i}" type="{AV_TYPE}" route="{MAIN_ROUTE}" depart="{t:.3f}" '
-            f'departLane="{spec.av_lane}" departPos="{x:.6f}" departSpeed="{p.v_max:.6g}" insertionChecks="none"/>'
+            f'departLane="{spec.av_lane}" departPos="{x:.6f}" departSpeed="{p.v_max:.6g}"{checks}/>'
         )
     lines.append("</routes>")
     return "\n".join(lines) + "\n"
 
 
 def write_routes(
-    path: Path, scenario: Scenario, spec: NetworkSpec, schedule: PlatoonSchedule, av_model: str = ""
-) -> Path:
-    path.write_text(routes_xml(scenario, spec, schedule, av_model), encoding="utf-8")
+    path: Path, scenario: Scenario, spec: NetworkSpec, schedule: PlatoonSchedule, av_model: str = "",
+    av_attrs: dict[str, str] | None = None, insertion_checks: bool = False,
+) -> Path:  # fmt: skip
+    path.write_text(routes_xml(scenario, spec, schedule, av_model, av_attrs, insertion_checks), encoding="utf-8")
     return path
