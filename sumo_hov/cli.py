@@ -3,7 +3,8 @@
 Commands: run (one scenario), sweep (a grid x seeds, restartable), plot and report (a sweep
 folder's figure and table), reproduce (the paper's Figs. 3-5, the step-length convergence
 study, the ablation of readings), keys (every scenario key), networks (regenerate the
-shipped networks), sites (the merge sites of your own network). `sumo-hov COMMAND --help`
+shipped networks), sites (the merge sites of your own network), compare (sumo-hov against
+SUMO's own merging on the same demand). `sumo-hov COMMAND --help`
 describes each.
 """
 
@@ -275,6 +276,12 @@ COMMANDS = {
               "Find every on-ramp that joins the AV lane of NET through an acceleration lane and print its "
               "resolved geometry (or, with --json, the SiteSpecs for sumo_hov.plugin.attach). Exit codes: 0 done, "
               "2 bad input (a missing file, an unknown lane, no sites found, a ramp too short for x_g)."),
+    "compare": ("sumo-hov against SUMO's own merging on the same demand",
+                "Run, on the same network and seeded demand, SUMO's own merging (AVs on SUMO's car-following "
+                "models, ramp vehicles merged by SUMO's lane changer) and the paper's method at T_v = 0, at the "
+                "scenario's T_v and on a short T_v grid; print one table with 95% intervals over paired seeds and "
+                "write results, the tidy table and a figure (docs/BASELINES.md). Restartable. Exit codes: 0 done, "
+                "2 bad input, 1 a run failed."),
 }  # fmt: skip
 """Each command's one-line help and its --help description."""
 
@@ -311,6 +318,60 @@ def cmd_sites(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from sumo_hov.batch import check_dask_address
+    from sumo_hov.compare import DEFAULT_GRID, DEFAULT_SUMO, Comparison, parse_list, run_comparison
+
+    values = dict(parse_assignment(item) for item in args.set)
+    if args.duration is not None:
+        values["run.duration"] = args.duration
+    base = (load_scenario(args.scenario) if args.scenario else Scenario()).with_values(values)
+    grid = parse_list(args.tv_grid, "--tv-grid") if args.tv_grid else DEFAULT_GRID
+    sumo = parse_list(args.sumo, "--sumo", str) if args.sumo else DEFAULT_SUMO
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    if args.dask:
+        check_dask_address(args.dask)
+    if args.fcd and not args.keep_runs:
+        raise ConfigError("--fcd writes FCD into the kept run folders: give --keep-runs too")
+    comparison = Comparison(base, args.seeds, args.base_seed, grid, sumo, args.select_seeds, args.keep_runs, args.fcd)
+    out = Path(args.out) if args.out else Path("compare")
+    _check_out(out)
+    _, text, results = run_comparison(comparison, out, jobs=args.jobs, dask=args.dask, dask_local=args.dask_local,
+                                      retry_failed=args.retry_failed, progress=sys.stderr.isatty())  # fmt: skip
+    print(text, end="")
+    failed = int((results["status"] != "done").sum())
+    print(f"compare: {len(results)} runs in {out} ({failed} failed); table.md, table.csv, compare.png")
+    return 0 if failed == 0 else EXIT_FAILURE
+
+
+def _add_compare_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", nargs="?", help="scenario TOML (default: the embedded Fig. 3 setting)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key")
+    parser.add_argument("--seeds", type=int, default=5, help="paired seeds per case (default 5)")
+    parser.add_argument("--base-seed", type=int, default=1, help="the seeds are derived from it (default 1)")
+    parser.add_argument("--duration", type=float, help="simulated time T_max [s] (run.duration)")
+    parser.add_argument("--tv-grid", metavar="LIST", help="T_v values of the grid [s] (default 0,1,2,2.5,3,4); "
+                        "0 and the scenario's T_v are always run")  # fmt: skip
+    parser.add_argument("--sumo", metavar="LIST", help="SUMO configurations (default sumo_krauss,sumo_acc,sumo_cacc; "
+                        "also sumo_idm, sumo_cacc_sl2015)")  # fmt: skip
+    parser.add_argument(
+        "--select-seeds",
+        type=int,
+        default=0,
+        metavar="K",
+        help="choose the best T_v on K other seeds (default 0: on the same seeds, optimistic)",
+    )
+    parser.add_argument("--keep-runs", action="store_true", help="keep every file of the first seed's run of each case")
+    parser.add_argument("--fcd", action="store_true", help="with --keep-runs: SUMO FCD of the ramp and merge edges")
+    parser.add_argument("--jobs", type=int, help="parallel runs (default 1)")
+    parser.add_argument("--out", help="output folder (default compare/)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--dask", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
+    where.add_argument("--dask-local", action="store_true", help="start a local Dask cluster")
+    parser.add_argument("--retry-failed", action="store_true", help="run failed runs again")
+
+
 def _add_sites_options(sites: argparse.ArgumentParser) -> None:
     sites.add_argument("net", help="the network (.net.xml)")
     sites.add_argument("--av-lanes", nargs="+", required=True, metavar="LANE",
@@ -340,7 +401,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_options(cmd["reproduce"])
     cmd["networks"].add_argument("folder", nargs="?", default="networks")
     _add_sites_options(cmd["sites"])
-    handlers = {"run": cmd_run, "sweep": cmd_sweep, "plot": cmd_plot, "report": cmd_report,
+    _add_compare_options(cmd["compare"])
+    handlers = {"compare": cmd_compare, "run": cmd_run, "sweep": cmd_sweep, "plot": cmd_plot, "report": cmd_report,
                 "reproduce": cmd_reproduce, "keys": cmd_keys, "networks": cmd_networks, "sites": cmd_sites}  # fmt: skip
     for name, func in handlers.items():
         cmd[name].set_defaults(func=func)

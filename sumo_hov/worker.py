@@ -22,6 +22,11 @@ def main(spec_path: str, row_path: str) -> None:
     spec = json.loads(Path(spec_path).read_text(encoding="utf-8"))
     started = time.perf_counter()
     try:
+        if "compare" in spec:  # a case of `sumo-hov compare` (its own metrics, sumo_hov.compare)
+            from sumo_hov.compare import run_case
+
+            write_text_atomic(Path(row_path), json.dumps(run_case(spec)))
+            return
         out = Path(spec["out"])
         result = run_scenario(scenario_from_mapping(spec["scenario"]), out)
         row = make_row(spec, result)
