@@ -416,6 +416,10 @@ def markdown(table, comparison: Comparison, best: float, reference: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+LOG_SCALE = {"t_ave_s": 0.01, "collisions": 1.0}
+"""Panels on a symmetric log scale (sumo-hov's t_ave is ~0.01 s, SUMO's hundreds) and its linear range."""
+
+
 def plot(table, out: Path, best: float) -> list[Path]:
     """Bars with 95% intervals of six metrics, one bar per case."""
     import matplotlib
@@ -434,8 +438,9 @@ def plot(table, out: Path, best: float) -> list[Path]:
         ax.bar(range(len(cases)), sub["mean"].fillna(0.0), yerr=sub["ci95"].fillna(0.0), color=colors, capsize=3)
         ax.set_xticks(range(len(cases)), cases, rotation=60, ha="right", fontsize=8)
         ax.set_title(labels[key])
-        if key == "collisions" and (sub["mean"] > 0).any():
-            ax.set_yscale("symlog", linthresh=1.0)
+        if key in LOG_SCALE and (sub["mean"] > 0).any():
+            ax.set_yscale("symlog", linthresh=LOG_SCALE[key])
+            ax.set_title(f"{labels[key]} (log above {LOG_SCALE[key]:g})")
     fig.suptitle("SUMO's own merging (grey) and sumo-hov (blue; best T_v red): mean and 95% interval")
     paths = [out / f"{FIGURE}.png", out / f"{FIGURE}.svg"]
     for path in paths:

@@ -107,3 +107,16 @@ def test_a_restarted_comparison_runs_nothing_and_gives_the_same_table(compared, 
 def test_observer_counts_the_mainline_as_inserted_under_the_controller():
     accounting, _ = compare.observer_for(Scenario())
     assert accounting.seen.merges == 0 and not accounting.seen.av_ids
+
+
+def test_the_command_line_reuses_the_finished_runs_and_prints_the_table(compared, capsys, monkeypatch):
+    from sumo_hov.cli import main
+
+    out = compared[1]
+    monkeypatch.setattr("sumo_hov.executors.local_executor", lambda jobs: pytest.fail("ran again"))
+    argv = ["compare", "--seeds", "2", "--duration", "150", "--tv-grid", "2.5", "--sumo", "sumo_krauss,sumo_acc",
+            "--keep-runs", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "| sumo_acc |" in printed and "Paired differences to `hov_tv2.5`" in printed
+    assert f"compare: 8 runs in {out} (0 failed)" in printed

@@ -219,3 +219,31 @@ def test_compare_on_bad_input_exits_2_with_one_line_and_writes_nothing(argv, tmp
     err = capsys.readouterr().err.strip()
     assert err.startswith("sumo-hov: error:") and "\n" not in err
     assert not out.exists() and not (tmp_path / "compare").exists()
+
+
+class _FakeSession:
+    """Records additions; a vehicle stays pending until the test inserts it."""
+
+    def __init__(self):
+        self.queue, self.added = [], []
+
+    def pending(self):
+        return tuple(self.queue)
+
+    def add_vehicle(self, vid, route, vtype, lane, pos, speed):
+        self.added.append((vid, route, vtype, lane, pos, speed))
+        self.queue.append(vid)
+
+
+def test_an_unlimited_ramp_keeps_exactly_one_vehicle_waiting_at_rest_at_x_g():
+    from sumo_hov.baseline import UnlimitedRamp
+
+    session = _FakeSession()
+    feed = UnlimitedRamp(session, 50.0)
+    feed.step()
+    feed.step()  # ramp.0 still waits for room: nothing added
+    assert [a[0] for a in session.added] == ["ramp.0"] and session.added[0][3:] == (0, 50.0, 0.0)
+    session.queue.clear()  # SUMO inserted it
+    feed.step()
+    feed.step()
+    assert [a[0] for a in session.added] == ["ramp.0", "ramp.1"] and session.queue == ["ramp.1"]
