@@ -242,6 +242,7 @@ def common_metrics(scenario: Scenario, out: Path, accounting) -> dict[str, Any]:
 def _sumo_args(out: Path, fcd: bool) -> list[str]:
     args = ["--statistic-output", str(out / STATISTICS)]
     if fcd:
+        out.mkdir(parents=True, exist_ok=True)  # sumo-hov's runs create their folder later
         (out / FCD_EDGES).write_text("edge:ramp\nedge:merge\n", encoding="utf-8")
         args += ["--fcd-output", str(out / FCD), "--fcd-output.filter-edges.input-file", str(out / FCD_EDGES)]
     return args
@@ -346,8 +347,8 @@ def load_results(out: Path, specs: list[dict[str, Any]]):
 def best_tv(results, use_role: str) -> float:
     """T_v of the grid with the lowest mean t_ave over the runs of ``use_role`` (ties: the lower)."""
     hov = results[(results["kind"] == "hov") & (results["role"] == use_role) & (results["status"] == "done")]
-    means = hov.groupby("t_v")["t_ave_s"].mean().sort_index()
-    return float(means.idxmin())
+    means = hov.groupby("t_v")["t_ave_s"].mean().sort_index().dropna()
+    return float(means.idxmin()) if len(means) else math.nan
 
 
 def interval(values) -> tuple[float, float, float, int]:
@@ -397,8 +398,9 @@ def markdown(table, comparison: Comparison, best: float, reference: str) -> str:
     best_case = f"hov_tv{best:g}"
     biased = "the same seeds (optimistic)" if not comparison.select_seeds else f"{comparison.select_seeds} other seeds"
     head = "| case | " + " | ".join(labels[k][0] for k, _, _ in METRICS) + " |"
+    chosen = f"{best:g} s (`{best_case}`), chosen on {biased}" if math.isfinite(best) else "none (no run finished)"
     lines = [f"{comparison.seeds} seeds x {comparison.base.run.duration:g} s; mean ± 95% half-width over the seeds; "
-             f"best T_v of the grid = {best:g} s (`{best_case}`), chosen on {biased}.", "", head,
+             f"best T_v of the grid = {chosen}.", "", head,
              "|---" * (len(METRICS) + 1) + "|"]  # fmt: skip
     for case, group in table.groupby("case", sort=False):
         g = group.set_index("metric")

@@ -247,3 +247,12 @@ def test_an_unlimited_ramp_keeps_exactly_one_vehicle_waiting_at_rest_at_x_g():
     feed.step()
     feed.step()
     assert [a[0] for a in session.added] == ["ramp.0", "ramp.1"] and session.queue == ["ramp.1"]
+
+
+def test_without_a_finished_sumo_hov_run_there_is_no_best_t_v_and_the_table_still_prints():
+    results = _results()
+    results.loc[results["kind"] == "hov", "status"] = "failed"
+    assert math.isnan(best_tv(results, "evaluation"))
+    comparison = Comparison(Scenario(), 3, grid=(2.5,), sumo=("sumo_acc",))
+    text = markdown(summary_table(results, "hov_tv2.5"), comparison, math.nan, "hov_tv2.5")
+    assert "best T_v of the grid = none (no run finished)" in text and "| sumo_acc | 31.167 ± " in text
