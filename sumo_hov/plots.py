@@ -140,7 +140,7 @@ def load_sweep_folder(folder: Path) -> SweepFolder:
             except ConfigError:
                 keys.append(key)
         planned, missing = 0, pd.DataFrame()
-    needed = {"run_id", "status", "point", "seed_index", "duration", *keys}
+    needed = {"status", *keys}
     if len(results) and not needed <= set(results):
         where = folder / (ROWS if (folder / PLAN).is_file() else RESULTS)
         lacking = ", ".join(sorted(needed - set(results))[:4])
@@ -234,7 +234,7 @@ def plot_sweep_folder(folder: Path) -> list[Path]:
     sf = load_sweep_folder(folder)
     done = sf.results[sf.results["status"] == "done"]
     seeds = int(sf.summary["n"].max()) if len(sf.summary) else 0
-    t_max = sorted(done["duration"].unique().tolist()) if len(done) else []
+    t_max = sorted(done["duration"].unique().tolist()) if len(done) and "duration" in done else []
     note = f"; {seeds} seeds x T_max {', '.join(f'{t:g}' for t in t_max)} s"
     if not sf.missing.empty:
         note += f"; PARTIAL: {len(done)} of {sf.planned} runs"

@@ -127,6 +127,7 @@ def run_scenario(
     on_step: Callable[[float], None] | None = None,
     extra_args: list[str] | None = None,
     fcd: bool = False,
+    observer: Callable[[Session], None] | None = None,
 ) -> dict[str, Any]:
     """Run one scenario into folder ``out`` and return its metrics (also in result.json).
 
@@ -134,13 +135,16 @@ def run_scenario(
     ``extra_args`` are further SUMO options, e.g. ``["--fcd-output", "fcd.xml"]``;
     ``fcd`` writes the trajectories of the merge site's window (:mod:`sumo_hov.trajectories`),
     with results identical to a run without.
+    ``observer`` is called with the session after every step, after the controller
+    (observe-only accounting, ``sumo-hov compare``).
     """
     out = Path(out)
     started = time.perf_counter(), time.process_time()
     try:
         spec, cfg = prepare(scenario, out)
         backend = "traci" if gui else scenario.run.backend
-        ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args, fcd=fcd)
+        ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args, fcd=fcd,
+                        observer=observer)  # fmt: skip
         if ctrl.trace is not None:
             sites = [logic.site for logic in ctrl.sites]
             write_trace(out, ctrl.trace, sites, scenario.run.step_length, scenario.model, queue_kinds(ctrl))
@@ -171,6 +175,7 @@ def simulate(
     extra_args: list[str] | None = None,
     skip_settled: bool = True,
     fcd: bool = False,
+    observer: Callable[[Session], None] | None = None,
 ) -> HovController:
     """Run SUMO on prepared files under the controller; return the controller (its sums and events).
 
@@ -215,6 +220,8 @@ def simulate(
             except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise several types
                 raise SumoError(f"step at t = {session.time():.1f} s: {err}") from err
             ctrl.step()
+            if observer is not None:
+                observer(session)
             if on_step is not None:
                 on_step(run.step_length)
     return ctrl
