@@ -216,7 +216,11 @@ class HovController:
         if teleports:
             self._check_teleports(teleports)
         view = self._read()
-        seen = self.channel.perceive(t, view, self.lineup.state) if self.channel is not None else None
+        seen = None
+        if self.channel is not None:
+            ramp = [(site.attempt.vid, site.m[0] + site.site.s0, site.m[1], self._ramp_state[site.attempt.vid].a)
+                    for site in self.sites if site.m is not None and site.attempt.vid in self._ramp_state]  # fmt: skip
+            seen = self.channel.perceive(t, view, self.lineup.state, ramp)
         seen_acc, seen_merge = (None, None) if seen is None else self._scoped(seen)
         if round(t / self.dt) % self._every == 0:  # decisions at multiples of the interval, whatever the step
             self._overrides = {}

@@ -3,6 +3,7 @@ per process), on a local pool of child processes or as Dask tasks that start the
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -62,7 +63,8 @@ def run_in_subprocess(spec: dict[str, Any], timeout_s: float) -> dict[str, Any]:
         # its own session, its PID beside its spec: a restart after this sweep was killed stops it
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                                 start_new_session=True)  # fmt: skip
-        Path(pid_path).write_text(str(proc.pid))
+        with contextlib.suppress(OSError):  # only a restart's cleanup needs it
+            Path(pid_path).write_text(str(proc.pid))
         stdout, stderr = proc.communicate(timeout=timeout_s)
         if os.path.exists(row_path):
             with open(row_path, encoding="utf-8") as fh:
@@ -75,8 +77,9 @@ def run_in_subprocess(spec: dict[str, Any], timeout_s: float) -> dict[str, Any]:
             proc.kill()
             proc.communicate()
         lock = run_lock_path(Path(spec["out"]))
-        if proc is not None and lock.exists() and lock.read_text().strip() == str(proc.pid):
-            lock.unlink(missing_ok=True)  # the lock of a worker that was killed
+        with contextlib.suppress(OSError):
+            if proc is not None and lock.read_text().strip().rpartition(":")[2] == str(proc.pid):
+                lock.unlink(missing_ok=True)  # the lock of a worker that was killed
         for p in (spec_path, row_path, pid_path):
             if os.path.exists(p):
                 os.unlink(p)
@@ -154,6 +157,8 @@ def dask_executor(address: str | None) -> Callable[[list[dict], float], Iterable
     ``distributed.scheduler.allowed-failures`` retries on other workers) is a failed row; a
     lost scheduler stops the sweep with a ClusterError."""
     try:
+        from concurrent.futures import CancelledError
+
         from dask.distributed import Client, LocalCluster, as_completed
         from distributed import KilledWorker
     except ImportError:
@@ -187,7 +192,10 @@ def dask_executor(address: str | None) -> Callable[[list[dict], float], Iterable
                     yield fut.result()
                 except KilledWorker as err:
                     yield failed_row(futures[fut], f"Dask gave up on the run: {err}"[:300], 0.0)
-                except (OSError, TimeoutError) as err:
+                except Exception as err:  # noqa: BLE001 - a lost scheduler cancels every future
+                    if client.status == "running" and not isinstance(err, CancelledError):
+                        yield failed_row(futures[fut], f"{type(err).__name__}: {err}"[:300], 0.0)
+                        continue
                     raise ClusterError(f"lost the Dask scheduler during the sweep ({type(err).__name__}: "
                                        f"{str(err)[:120]}); rows written so far are kept") from None  # fmt: skip
         finally:

@@ -58,6 +58,8 @@ class Candidate:
     """The difference's 95% interval lies wholly on the worse side: x is worse than the best."""
     round: int
     """The round in which x was first evaluated."""
+    failed: int = 0
+    """Seeds whose run gave no value (failed): left out of the mean, and of the choice of the best."""
 
 
 @dataclass(frozen=True)
@@ -106,7 +108,13 @@ def compare(values: dict[float, list[float]], maximise: bool = False, first_roun
     if not finite:
         raise SearchError("the metric is not finite at any candidate (every run failed or gave no value)")
     most = max(len(arrays[x]) for x in finite)  # means over the same seeds: the same demands
-    best = min((x for x in finite if len(arrays[x]) == most), key=lambda x: (means[x], x))
+    top = [x for x in finite if len(arrays[x]) == most]
+    common = np.all([np.isfinite(arrays[x]) for x in top], axis=0)  # seeds no top candidate failed
+    if common.any():
+        means_common = {x: float(arrays[x][common].mean()) for x in top}
+        best = min(top, key=lambda x: (means_common[x], x))
+    else:
+        best = min(top, key=lambda x: (means[x], x))
     out = []
     for x, a in sorted(arrays.items()):
         mean, ci = _mean_ci(a)
@@ -118,7 +126,9 @@ def compare(values: dict[float, list[float]], maximise: bool = False, first_roun
         else:
             diff, diff_ci = _mean_ci(d) if len(d) else (math.nan, math.nan)
             resolved = bool(len(d) > 1 and diff - diff_ci > 0) or not math.isfinite(mean)
-        out.append(Candidate(x, len(a), sign * mean, ci, diff, diff_ci, resolved, (first_round or {}).get(x, 0)))
+        failed = int((~np.isfinite(a)).sum())
+        first = (first_round or {}).get(x, 0)
+        out.append(Candidate(x, len(a), sign * mean, ci, diff, diff_ci, resolved, first, failed))
     return best, out
 
 
@@ -201,7 +211,7 @@ def frame(result: SearchResult, param: str, metric: str):
     for c in result.candidates:
         rows.append({"param": param, "metric": metric, "x": c.x, "n": c.n, "mean": c.mean, "ci95": c.ci95,
                      "diff_to_best": c.diff, "diff_ci95": c.diff_ci95, "resolved_worse": c.resolved,
-                     "first_round": c.round, "best": c.x == result.best,
+                     "first_round": c.round, "failed_runs": c.failed, "best": c.x == result.best,
                      "in_optimum_interval": result.lo <= c.x <= result.hi and not c.resolved})  # fmt: skip
     return pd.DataFrame(rows)
 
@@ -333,7 +343,7 @@ def over_combinations(items: list[str]) -> list[dict]:
 
 def combo_name(combo: dict) -> str:
     """A folder name for one combination: ``v_max=33_l_plat=3``."""
-    return "_".join(f"{k.split('.', 1)[1]}={v:g}" if isinstance(v, float) else f"{k.split('.', 1)[1]}={v}"
+    return "_".join(f"{k.split('.', 1)[1]}={v:.12g}" if isinstance(v, float) else f"{k.split('.', 1)[1]}={v}"
                     for k, v in combo.items())  # fmt: skip
 
 

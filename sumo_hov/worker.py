@@ -13,8 +13,10 @@ killed under it, whose task is then run again elsewhere) stops itself within
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import socket
 import sys
 import threading
 import time
@@ -44,42 +46,63 @@ def watch_parent(parent: int, period: float = WATCH_S) -> None:
 
 
 class RunLock:
-    """The run folder's lock: one writer per run folder at a time (see the module doc)."""
+    """The run folder's lock: one writer per run folder at a time (see the module doc). The
+    lock file holds ``host:pid`` and appears whole (written aside, then hard-linked into
+    place); a holder of this host that is no longer a sumo-hov worker is taken over, one of
+    another host is waited for (its process cannot be checked from here)."""
 
     def __init__(self, out: Path, wait_s: float = LOCK_WAIT_S):
         self.path = run_lock_path(out)
         self.wait_s = wait_s
+        self.mine = f"{socket.gethostname()}:{os.getpid()}"
 
     def __enter__(self) -> RunLock:
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        mine = self.path.with_name(f"{self.path.name}.{os.getpid()}")
+        mine.write_text(self.mine)
         deadline = time.monotonic() + self.wait_s
-        while True:
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
+        try:
+            while True:
+                try:
+                    os.link(mine, self.path)  # atomic, and never half-written
+                    return self
+                except FileExistsError:
+                    pass
                 holder = _holder(self.path)
-                if holder is None or not is_worker(holder):  # its holder is gone: taken over
-                    self.path.unlink(missing_ok=True)
+                if holder is not None and holder[0] == socket.gethostname() and not is_worker(holder[1]):
+                    _take_over(self.path, holder)
                     continue
                 if time.monotonic() > deadline:
-                    busy = f"run folder still in use by worker PID {holder} after {self.wait_s:.0f} s"
-                    raise RuntimeError(busy) from None
+                    busy = f"run folder still in use by worker {holder} after {self.wait_s:.0f} s"
+                    raise RuntimeError(busy)
                 time.sleep(0.1)
-                continue
-            with os.fdopen(fd, "w") as fh:
-                fh.write(str(os.getpid()))
-            return self
+        finally:
+            mine.unlink(missing_ok=True)
 
     def __exit__(self, *exc) -> None:
-        if _holder(self.path) == os.getpid():
+        if _holder(self.path) == (socket.gethostname(), os.getpid()):
             self.path.unlink(missing_ok=True)
 
 
-def _holder(path: Path) -> int | None:
+def _holder(path: Path) -> tuple[str, int] | None:
     try:
-        return int(path.read_text().strip())
+        host, _, pid = path.read_text().strip().rpartition(":")
+        return host, int(pid)
     except (OSError, ValueError):
         return None
+
+
+def _take_over(path: Path, holder: tuple[str, int]) -> None:
+    """Remove a dead holder's lock, unless another waiter replaced it meanwhile."""
+    aside = path.with_name(f"{path.name}.stale.{os.getpid()}")
+    try:
+        os.rename(path, aside)  # only one waiter gets it
+    except FileNotFoundError:
+        return
+    if _holder(aside) != holder:  # it was a live lock taken in between: put it back
+        with contextlib.suppress(FileExistsError):
+            os.link(aside, path)
+    aside.unlink(missing_ok=True)
 
 
 def main(spec_path: str, row_path: str) -> None:
@@ -92,7 +115,9 @@ def main(spec_path: str, row_path: str) -> None:
         if "compare" in spec:  # a case of `sumo-hov compare` (its own metrics, sumo_hov.compare)
             from sumo_hov.compare import run_case
 
-            write_text_atomic(Path(row_path), json.dumps(run_case(spec)))
+            with RunLock(Path(spec["out"])):
+                row = run_case(spec)
+            write_text_atomic(Path(row_path), json.dumps(row))
             return
         out = Path(spec["out"])
         with RunLock(out):

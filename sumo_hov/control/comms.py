@@ -2,26 +2,30 @@
 *Imperfect communication*).
 
 Every step, each AV-lane vehicle sends one message: its position s, speed and acceleration
-state at that step, with Gaussian errors on s and speed. A message is lost with probability
-``loss`` and otherwise arrives ``delay`` later. A receiver uses the newest message that has
-arrived, so after a loss it keeps the last one it received. A position older than now is
-carried forward at the message's speed (``stale = "extrapolate"``) or used as sent (``"hold"``).
-A vehicle from which nothing has arrived yet (it appeared less than ``delay`` ago) is seen as
-it is.
+state at that step, with Gaussian errors on s and speed. So does each site's ramp vehicle m
+while it is at x_g or on its way (in the AV lane's s), so that its history exists when it merges. A message
+is lost with probability ``loss`` and otherwise arrives ``delay`` later. A receiver uses the
+newest message that has arrived, so after a loss it keeps the last one it received. A position
+older than now is carried forward at the message's speed (``stale = "extrapolate"``) or used
+as sent (``"hold"``).
 
-The random numbers are drawn per vehicle, from a stream of its own: the run's seed and the
-vehicle's ID select the stream, and its draws are taken in time order. A vehicle's messages
-therefore do not depend on which other vehicles exist or on the order they are visited. The
-demand's streams are untouched, so runs that differ only in ``comms`` are paired. Three
-numbers are drawn per message whatever the settings: one uniform and two normals. A vehicle's
-k-th message thus uses the same numbers at every loss and noise level, and a sweep over them
-has common random numbers too.
+A vehicle from which nothing has arrived yet is seen as it is: it appeared less than ``delay``
+ago at the AV lane's upstream end, or its first messages were all lost. A vehicle that stops
+sending for a step (it left the AV lane) starts afresh when it sends again; its old messages
+are dropped.
+
+The random numbers are drawn per vehicle, from a stream of its own. The stream is selected by
+the run's seed, the vehicle's ID (a 64-bit hash) and how many times the vehicle has started
+sending, and its draws are taken in time order. A vehicle's messages therefore do not depend on
+which other vehicles exist or on the order they are visited. The demand's streams are
+untouched, so runs that differ only in ``comms`` are paired. Three numbers are drawn per message
+whatever the settings: one uniform and two normals. A vehicle's k-th message thus uses the same
+numbers at every loss and noise level, and a sweep over them has common random numbers too.
 """
 
 from __future__ import annotations
 
-import zlib
-from bisect import bisect_left
+import hashlib
 from collections import deque
 
 import numpy as np
@@ -37,8 +41,9 @@ class _Draws:
 
     __slots__ = ("_rng", "_u", "_n", "_k")
 
-    def __init__(self, seed: int, vid: str):
-        self._rng = np.random.default_rng([seed, COMMS_STREAM, zlib.crc32(vid.encode())])
+    def __init__(self, seed: int, vid: str, stint: int):
+        key = int.from_bytes(hashlib.blake2b(vid.encode(), digest_size=8).digest(), "little")
+        self._rng = np.random.default_rng([seed, COMMS_STREAM, key, stint])
         self._k = _BLOCK
 
     def next(self) -> tuple[float, float, float]:
@@ -60,19 +65,28 @@ class Channel:
         """The delay in steps."""
         self._extrapolate = comms.stale == "extrapolate"
         self._seed = seed
+        self._step = step_length
         self._draws: dict[str, _Draws] = {}
         self._queue: dict[str, deque] = {}  # sent, not yet arrived (None: lost)
         self._last: dict[str, tuple[float, float, float, float]] = {}  # newest arrived: (t, s, v, a)
+        self._sent_at: dict[str, int] = {}  # vehicle -> step of its last message (kept: small)
+        self._stints: dict[str, int] = {}  # vehicle -> how many times it started sending
         self.sent = 0
         self.lost = 0
 
     def send(self, t: float, vid: str, s: float, v: float, a: float) -> None:
         """Vehicle ``vid`` sends its state at time ``t``."""
-        draws = self._draws.get(vid)
-        if draws is None:
-            draws = self._draws[vid] = _Draws(self._seed, vid)
+        n = round(t / self._step)
+        last = self._sent_at.get(vid)
+        if last == n:
+            return  # sent this step already
+        if last != n - 1 or vid not in self._draws:  # first message, or back after a break: afresh
+            stint = self._stints[vid] = self._stints.get(vid, -1) + 1
+            self._draws[vid] = _Draws(self._seed, vid, stint)
             self._queue[vid] = deque()
-        u, n_x, n_v = draws.next()
+            self._last.pop(vid, None)
+        self._sent_at[vid] = n
+        u, n_x, n_v = self._draws[vid].next()
         c = self.comms
         self.sent += 1
         if u < c.loss:
@@ -97,35 +111,41 @@ class Channel:
             s += v * (t - t_sent)
         return s, v, a
 
-    def forget(self, present: set[str]) -> None:
-        """Drop the vehicles no longer on the AV lane (a vehicle that comes back starts afresh)."""
-        for vid in [vid for vid in self._queue if vid not in present]:
-            del self._queue[vid]
+    def prune(self, t: float) -> None:
+        """Free what the vehicles that did not send at ``t`` hold (memory only: a vehicle that
+        sends again starts afresh anyway)."""
+        n = round(t / self._step)
+        for vid in [vid for vid in self._queue if self._sent_at.get(vid) != n]:
+            del self._queue[vid], self._draws[vid]
             self._last.pop(vid, None)
-        # the draws are kept: a vehicle's stream goes on where it stopped
 
-    def perceive(self, t: float, view, state) -> PerceivedView:
+    def perceive(self, t: float, view, state, ramp=()) -> PerceivedView:
         """Send every AV-lane vehicle's state at ``t`` (true s and speed from ``view``, the
-        acceleration state from ``state``) and return what the rules see."""
+        acceleration state from ``state``) and the ramp vehicles' ``ramp`` ((vid, s, v, a)),
+        and return what the rules see."""
         ids = view.ids
         xs, vs = view.read(list(range(len(ids))))
         for i, vid in enumerate(ids):
             self.send(t, vid, xs[i], vs[i], state[vid].a)
-        if len(self._queue) > 2 * len(ids) + 16:
-            self.forget(set(ids))
+        for vid, s, v, a in ramp:
+            self.send(t, vid, s, v, a)
+        if len(self._queue) > 2 * (len(ids) + len(ramp)) + 16:
+            self.prune(t)
         return PerceivedView(view, self, t, state)
 
 
 class PerceivedView:
-    """The AV lane as the rules see it: the true line-up (who is ahead of whom), and each
-    vehicle's s, speed and acceleration state as received (:class:`Channel`). Duck-types
-    :class:`sumo_hov.sim.LaneView` (no vehicle is treated as settled)."""
+    """The AV lane as the rules see it: the true line-up (who is ahead of whom, also relative
+    to a point: :meth:`first_at_or_after`), and each vehicle's s, speed and acceleration state
+    as received (:class:`Channel`). Duck-types :class:`sumo_hov.sim.LaneView` (no vehicle is
+    treated as settled); ``truth`` is the view of what SUMO reports (for safety records)."""
 
-    __slots__ = ("ids", "index", "active_ids", "_truth", "_channel", "_t", "_state", "_seen")
+    __slots__ = ("ids", "index", "active_ids", "truth", "_truth", "_channel", "_t", "_state", "_seen")
 
     def __init__(self, truth, channel: Channel, t: float, state):
         self.ids, self.index, self.active_ids = truth.ids, truth.index, None
-        self._truth, self._channel, self._t, self._state = truth, channel, t, state
+        self.truth = self._truth = truth
+        self._channel, self._t, self._state = channel, t, state
         self._seen: dict[int, tuple[float, float, float]] = {}
 
     def state(self, i: int) -> tuple[float, float, float]:
@@ -151,5 +171,7 @@ class PerceivedView:
         return xs, vs
 
     def first_at_or_after(self, x: float, s0: float) -> int:
-        """Index of the first vehicle with received s - s0 >= x (bisection on the line-up)."""
-        return bisect_left(range(len(self.ids)), x, key=lambda i: self.x(i) - s0)
+        """Index of the first vehicle at or past s0 + x in the true order (the order is known;
+        noisy positions need not be sorted, and bisecting on them would make a and b depend
+        on vehicles far away)."""
+        return self._truth.first_at_or_after(x, s0)

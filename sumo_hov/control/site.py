@@ -201,6 +201,10 @@ class SiteLogic:
                 # so it stands at x_g at the step m is seen on the AV lane (decision 10)
                 self.next_attempt, added = self.queue.next_head(t)
                 out += added
+            truth = getattr(view, "truth", None)  # with imperfect communication: the spacing as it is
+            if truth is not None:
+                x_a = truth.x(j) - s0 if a_id else np.inf
+                x_b = truth.x(j - 1) - s0 if b_id else site.upstream_end
             self._emit(t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule=d.rule, s_a=d.s_a, s_b=d.s_b,
                        spacing=float(x_a - x_b))  # fmt: skip
 

@@ -211,3 +211,80 @@ def test_a_cut_sumo_output_fails_the_run_instead_of_giving_metrics_of_part_of_it
     (tmp_path / "collisions.xml").write_text('<collisions>\n  <collision time="1"/>\n')
     with pytest.raises(ET.ParseError):
         count_collisions(tmp_path / "collisions.xml")
+
+
+def test_a_run_lock_waits_for_a_live_holder_takes_over_a_dead_one_and_times_out(tmp_path):
+    """Two copies of a run never write one folder (sumo_hov.worker.RunLock)."""
+    from sumo_hov.executors import run_lock_path
+    from sumo_hov.worker import RunLock
+
+    out = tmp_path / "runs" / "abc"
+    lock = run_lock_path(out)
+    lock.parent.mkdir(parents=True)
+    host = socket.gethostname()
+    # a dead holder of this host (no such worker): taken over at once, and released after
+    lock.write_text(f"{host}:999999999")
+    with RunLock(out, wait_s=5.0):
+        assert lock.read_text() == f"{host}:{os.getpid()}"
+    assert not lock.exists()
+    # a live holder: waited for, then a clean error
+    from sumo_hov.executors import is_worker
+
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)", "sumo_hov.worker"])
+    try:
+        deadline = time.time() + 10
+        while not is_worker(holder.pid) and time.time() < deadline:  # exec'd
+            time.sleep(0.01)
+        lock.write_text(f"{host}:{holder.pid}")
+        started = time.monotonic()
+        with pytest.raises(RuntimeError, match="still in use"), RunLock(out, wait_s=0.5):
+            pass
+        assert time.monotonic() - started >= 0.5
+        # the holder ends: the waiter gets the lock
+        waiter_done = threading.Event()
+
+        def wait_then_hold() -> None:
+            with RunLock(out, wait_s=10.0):
+                waiter_done.set()
+
+        thread = threading.Thread(target=wait_then_hold)
+        thread.start()
+        time.sleep(0.3)
+        assert not waiter_done.is_set()
+        holder.kill()
+        holder.wait()
+        thread.join(5)
+        assert waiter_done.is_set()
+    finally:
+        holder.kill()
+        holder.wait()
+    # a holder on another host is never taken over
+    lock.write_text("elsewhere:1")
+    with pytest.raises(RuntimeError, match="elsewhere"), RunLock(out, wait_s=0.3):
+        pass
+
+
+def test_a_worker_whose_parent_is_gone_stops_itself(tmp_path):
+    """The watch of sumo_hov.worker: an orphaned worker exits within WATCH_S."""
+    code = (
+        "import os, sys, time\n"
+        "from sumo_hov.worker import watch_parent\n"
+        "child = os.fork()\n"
+        "if child == 0:\n"
+        "    watch_parent(os.getppid(), period=0.05)\n"
+        "    print(os.getpid(), flush=True)\n"
+        "    time.sleep(30)\n"
+        "    os._exit(0)\n"
+        "time.sleep(0.5)\n"
+        "os._exit(0)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=30)
+    orphan = int(proc.stdout.split()[0])
+    deadline = time.time() + 5
+    while time.time() < deadline and Path(f"/proc/{orphan}").exists():
+        status = Path(f"/proc/{orphan}/status").read_text() if Path(f"/proc/{orphan}/status").exists() else ""
+        if "State:\tZ" in status:
+            break
+        time.sleep(0.05)
+    alive = Path(f"/proc/{orphan}/status").exists() and "State:\tZ" not in Path(f"/proc/{orphan}/status").read_text()
+    assert not alive

@@ -97,3 +97,78 @@ def test_neutral_keys_at_their_defaults_leave_a_runs_identity_unchanged():
     assert run_id(base.with_values({"comms.delay": 0.0})) == run_id(base)
     assert run_id(base.with_values({"comms.delay": 0.2})) != run_id(base)
     assert math.isclose(base.with_values({"comms.delay": 0.2}).identity()["comms"]["delay"], 0.2)
+
+
+def test_a_vehicle_back_after_a_break_starts_afresh_whatever_the_other_traffic():
+    """Review finding: its old messages must not be used, with or without other vehicles."""
+
+    def back(others: int):
+        ch = Channel(Comms(delay=0.2), DT, seed=2)
+        for n in range(10):  # sends at 30 m/s until t = 0.9 s
+            ch.send(n * DT, "a", 30.0 * n * DT, 30.0, 0.0)
+        for n in range(10, 200):  # away; other vehicles go on sending
+            for k in range(others):
+                ch.send(n * DT, f"o{k}", 0.0, 30.0, 0.0)
+            if others:
+                ch.prune(n * DT)
+        ch.send(20.0, "a", 100.0, 0.0, 0.0)  # back, standing at s = 100 m
+        return ch.seen("a", 20.0)
+
+    assert back(0) is None and back(40) is None  # nothing of the new stint has arrived yet
+
+
+def test_memory_is_freed_for_vehicles_that_stopped_sending():
+    ch = Channel(Comms(loss=0.1), DT, seed=2)
+    for n in range(50):
+        ch.send(n * DT, f"v{n}", 0.0, 30.0, 0.0)  # each vehicle sends once
+    ch.prune(49 * DT)
+    assert set(ch._draws) == {"v49"} and set(ch._queue) == {"v49"}
+
+
+def test_the_rules_find_a_and_b_by_the_true_order_not_by_noisy_positions():
+    """Review finding: noisy positions need not be sorted; bisecting on them made a and b
+    depend on vehicles far away."""
+
+    class Truth:
+        ids = ("b2", "b1", "a1", "a2", "a3")
+        index = {vid: i for i, vid in enumerate(ids)}
+        xs = [-50.0, -10.0, 5.0, 20.0, 30.0]
+
+        def x(self, i):
+            return self.xs[i]
+
+        def v(self, i):
+            return 30.0
+
+        def first_at_or_after(self, x, s0):
+            return next((i for i, s in enumerate(self.xs) if s - s0 >= x), len(self.xs))
+
+    class State:
+        a = 0.0
+
+    ch = Channel(Comms(noise_x=50.0), DT, seed=1)
+    truth = Truth()
+    seen = ch.perceive(0.0, truth_view(truth), {vid: State() for vid in truth.ids})
+    assert seen.first_at_or_after(0.0, 0.0) == 2
+    assert [seen.x(i) for i in range(5)] != truth.xs  # the positions themselves are noisy
+
+
+def truth_view(truth):
+    """A LaneView-like object with ``read`` for the channel."""
+
+    class View:
+        ids, index = truth.ids, truth.index
+
+        def x(self, i):
+            return truth.x(i)
+
+        def v(self, i):
+            return truth.v(i)
+
+        def read(self, indices):
+            return {i: truth.x(i) for i in indices}, {i: truth.v(i) for i in indices}
+
+        def first_at_or_after(self, x, s0):
+            return truth.first_at_or_after(x, s0)
+
+    return View()

@@ -82,6 +82,18 @@ def test_a_metric_without_any_finite_value_stops_the_search_with_a_search_error(
         search(lambda need: {x: [math.nan] * n for x, n in need.items()}, 0.0, 1.0)
 
 
+def test_a_candidate_whose_worst_seeds_failed_is_not_chosen_for_it():
+    """The best is chosen over the seeds every top candidate has a value for."""
+    good = [1.0, 1.0, 1.0, 1.0]
+    lucky = [0.9, 0.9, math.nan, math.nan]  # its two bad seeds (say 3.0 each) failed
+    best, cands = compare({0.0: good, 1.0: [1.2, 1.2, 1.1, 1.1], 2.0: lucky})
+    assert best == 2.0  # over seeds 0 and 1 it is indeed better
+    best, _ = compare({0.0: [1.0, 1.0, 0.5, 0.5], 2.0: [0.9, 0.9, math.nan, math.nan]})
+    assert best == 2.0 and {c.x: c.failed for c in _}[2.0] == 2
+    best, _ = compare({0.0: [1.0, 1.0, 0.5, 0.5], 2.0: [1.1, 1.1, math.nan, math.nan]})
+    assert best == 0.0  # over the common seeds 0.0 is better, though its mean over all is 0.75
+
+
 def test_nan_values_are_left_out_and_a_candidate_with_none_is_worse():
     values = {0.0: [1.0, 1.1, math.nan], 1.0: [0.5, 0.6, 0.55], 2.0: [math.nan] * 3}
     best, cands = compare(values)
