@@ -36,8 +36,6 @@ SCENARIO_TV = "scenario"
 DEFAULT_GRID = (0.0, 1.0, 2.0, 2.5, 3.0, 4.0)
 DEFAULT_SUMO = ("sumo_krauss", "sumo_acc", "sumo_cacc")
 STATISTICS = "statistics.xml"
-FCD = "fcd.xml"
-FCD_EDGES = "fcd_edges.txt"
 RESULTS, TABLE, FIGURE = "results.parquet", "table.parquet", "compare"
 SELECT_SEED_OFFSET = 1_000_003
 """Selection seeds are derived from base_seed + this (disjoint from the evaluation seeds)."""
@@ -56,7 +54,7 @@ METRICS: tuple[tuple[str, str, str], ...] = (
     ("mainline_not_inserted", "mainline not inserted", ".1f"),
 )
 """The compared metrics: key, column label, format (docs/BASELINES.md defines each)."""
-BULKY = ("tripinfo.xml", "hov.rou.xml", "ramp.rou.xml", "collisions.xml", STATISTICS, FCD)
+BULKY = ("tripinfo.xml", "hov.rou.xml", "ramp.rou.xml", "collisions.xml", STATISTICS)
 
 
 @dataclass(frozen=True)
@@ -239,13 +237,21 @@ def common_metrics(scenario: Scenario, out: Path, accounting) -> dict[str, Any]:
     }
 
 
-def _sumo_args(out: Path, fcd: bool) -> list[str]:
-    args = ["--statistic-output", str(out / STATISTICS)]
-    if fcd:
-        out.mkdir(parents=True, exist_ok=True)  # sumo-hov's runs create their folder later
-        (out / FCD_EDGES).write_text("edge:ramp\nedge:merge\n", encoding="utf-8")
-        args += ["--fcd-output", str(out / FCD), "--fcd-output.filter-edges.input-file", str(out / FCD_EDGES)]
-    return args
+def _sumo_args(out: Path) -> list[str]:
+    return ["--statistic-output", str(out / STATISTICS)]
+
+
+def _sumo_fcd(scenario: Scenario, out: Path) -> list[str]:
+    """SUMO's FCD of a SUMO case's window (the edges ``up``, ``merge`` and ``ramp``, as under
+    ``run --fcd``) at every step: without a controller trace, the FCD is all ``show`` has to
+    find the lane change and b's braking (sumo_hov.trajectories.fcd_events)."""
+    from sumo_hov.network import NetworkSpec, merge_site
+    from sumo_hov.trajectories import fcd_options, write_sumo_sites
+
+    site = merge_site(NetworkSpec(scenario.geometry))
+    step = scenario.run.step_length
+    write_sumo_sites(out, [site], step, scenario.model, step)
+    return fcd_options(out, [site], period=step)
 
 
 def run_case(spec: dict[str, Any]) -> dict[str, Any]:
@@ -259,7 +265,7 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
     accounting, observe = observer_for(scenario)
     extra = {}
     if info["kind"] == "hov":
-        result = run_scenario(scenario, out, extra_args=_sumo_args(out, info["fcd"]), observer=observe)
+        result = run_scenario(scenario, out, extra_args=_sumo_args(out), fcd=info["fcd"], observer=observe)
         extra = {"hov_a_tot": result["a_tot"], "hov_d_tot": result["d_tot"], "hov_merges": result["merges"],
                  "hov_failed_merges": result["failed_merges"], "hov_min_gap_m": result["min_gap_m"],
                  "hov_collisions": result["collisions"], "wall_time_s": result["wall_time_s"]}  # fmt: skip
@@ -267,7 +273,8 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
         method = baseline.METHODS[info["method"]]
         try:
             _, cfg = baseline.prepare(scenario, method, out)
-            ran = baseline.simulate(scenario, method, cfg, observe, _sumo_args(out, info["fcd"]))
+            fcd = _sumo_fcd(scenario, out) if info["fcd"] else []
+            ran = baseline.simulate(scenario, method, cfg, observe, _sumo_args(out) + fcd)
         except BaseException as err:
             RunFolder(out).fail(err)
             raise

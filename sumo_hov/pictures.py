@@ -46,6 +46,7 @@ MARKS = {
     "failed": {"marker": "X", "color": "tab:red", "label": "failed merge"},
     "appendix_a_start": {"marker": "v", "color": "tab:orange", "label": "Appendix A start (b)"},
     "appendix_a_end": {"marker": "s", "color": "tab:orange", "label": "Appendix A end (b)"},
+    "inserted": {"marker": "^", "color": "0.45", "label": "inserted at x_g (SUMO)"},
 }
 """How each kind of event is marked on the time-space diagram."""
 M_RULES = ("hold", "sumo", "approach", "eq5", "eq5+eq13", "eq14b", "eq14c", "eq15", "merge")
@@ -63,12 +64,22 @@ def site_events(traj: Trajectories, site: str, kind: str | None = None) -> pd.Da
     return (ev if kind is None else ev[ev["event"] == kind]).reset_index(drop=True)
 
 
+def start_kind(traj: Trajectories) -> str:
+    """The event a merge's window starts from: m's ``release`` under the controller, its
+    insertion at x_g (``inserted``) under SUMO's own merging."""
+    return "release" if traj.controller else "inserted"
+
+
 def disturbances(traj: Trajectories, site: str) -> pd.Series:
-    """Per merge of the site: v_max minus the lowest speed of its b from m's release to 20 s
-    after the merge (the trace's every step and the FCD's samples; 0 where there is no b)."""
+    """Per merge of the site: v_max minus the lowest speed of its b from m's release (its
+    insertion at x_g without the controller) to 20 s after the merge (the trace's every step
+    and the FCD's samples; 0 where there is no b)."""
     merges = site_events(traj, site, "merge")
-    releases = site_events(traj, site, "release").drop_duplicates("vehicle", keep="last").set_index("vehicle")["time"]
+    releases = site_events(traj, site, start_kind(traj)).drop_duplicates("vehicle", keep="last")
+    releases = releases.set_index("vehicle")["time"]
     tr, f = traj.trace[traj.trace["site"] == site], traj.fcd[traj.fcd["site"] == site]
+    if not traj.controller:  # b's speeds on the AV lane only: under SUMO, b can be a ramp vehicle merged just before
+        f = f[f["where"] == "av"]
     speeds = pd.concat([tr[["vehicle", "time", "v"]], f[["vehicle", "time", "speed"]].rename(columns={"speed": "v"})])
     by_vehicle = dict(tuple(speeds.groupby("vehicle")[["time", "v"]]))
     out = []
@@ -114,7 +125,7 @@ def merge_window(
     elif not 0 <= merge < len(merges):
         raise IndexError(f"--merge {merge}: site {site!r} has {len(merges)} merges (0 to {len(merges) - 1})")
     row = merges.iloc[merge]
-    released = site_events(traj, site, "release")
+    released = site_events(traj, site, start_kind(traj))
     released = released[(released["vehicle"] == row["vehicle"]) & (released["time"] <= row["time"])]
     release = float(released["time"].iloc[-1]) if len(released) else float(row["time"]) - 15.0
 
@@ -277,9 +288,13 @@ def time_space(
     f = f[(f["time"] >= t_range[0]) & (f["time"] <= t_range[1])]
     av = f[(f["where"] == "av") & (f["x"] >= x_range[0] - 50.0) & (f["x"] <= x_range[1] + 50.0)]
     tr = traj.trace
-    ramp = tr[(tr["site"] == site) & tr["rule"].isin(M_RULES) & (tr["time"] >= t_range[0]) & (tr["time"] <= t_range[1])]
+    if traj.controller:
+        ramp = tr[(tr["site"] == site) & tr["rule"].isin(M_RULES) & (tr["time"] >= t_range[0])
+                  & (tr["time"] <= t_range[1])].rename(columns={"v": "speed"})  # fmt: skip
+    else:  # SUMO's own merging: the ramp vehicles' FCD on the ramp and the acceleration lane
+        ramp = f[(f["where"] == "ramp") & (f["x"] >= x_range[0] - 50.0)]
     lines = _lines(av, stride)
-    ramp_paths = _lines(ramp.rename(columns={"v": "speed"}), 1)
+    ramp_paths = _lines(ramp, 1 if traj.controller else stride)
     lc = _speed_lines(ax, lines, traj.params.v_max, linewidths=linewidth)
     for t, x, _ in ramp_paths.values():
         ax.plot(t, x, color="black", linewidth=0.6, rasterized=True)
@@ -304,7 +319,7 @@ def _rule_band(ax, spans, y0: float, height: float, dt: float) -> None:
                        transform=ax.get_xaxis_transform())  # fmt: skip
 
 
-def merge_picture(traj: Trajectories, site: str, window: dict[str, Any], fig) -> dict[str, Any]:
+def merge_picture(traj: Trajectories, site: str, window: dict[str, Any], fig, title_prefix: str = "") -> dict[str, Any]:
     """Draw one merge (:func:`merge_window`) into ``fig``: the time-space diagram around it,
     speed and acceleration of a, b and m (SUMO's acceleration solid, the controller's a
     dotted, a^d dashed), S_a and S_b up to the merge, and a band per vehicle with the rule
@@ -330,24 +345,31 @@ def merge_picture(traj: Trajectories, site: str, window: dict[str, Any], fig) ->
         axes[0].plot(st["time"], st["x"], color=colour, linewidth=1.6, label=f"{role} = {vid}")
         axes[1].plot(st["time"], st["speed"], color=colour, label=f"{role} = {vid}")
         axes[2].plot(st["time"], st["acceleration"], color=colour, linewidth=1.0)
-        axes[2].plot(st["time"], st["a"], color=colour, linestyle=":", linewidth=1.2)
-        axes[2].step(st["time"], st["a_des"], where="post", color=colour, linestyle="--", linewidth=0.8)
+        if traj.controller:
+            axes[2].plot(st["time"], st["a"], color=colour, linestyle=":", linewidth=1.2)
+            axes[2].step(st["time"], st["a_des"], where="post", color=colour, linestyle="--", linewidth=0.8)
     gaps = gap_functions(traj, site, window)
-    axes[3].plot(gaps["time"], gaps["s_a"], color=ROLE_COLOURS["a"], label="S_a (Eq. 4a)")
-    axes[3].plot(gaps["time"], gaps["s_b"], color=ROLE_COLOURS["b"], label="S_b (Eq. 4b)")
+    note = "" if traj.controller else ", computed, not used by SUMO"
+    axes[3].plot(gaps["time"], gaps["s_a"], color=ROLE_COLOURS["a"], label=f"S_a (Eq. 4a){note}")
+    axes[3].plot(gaps["time"], gaps["s_b"], color=ROLE_COLOURS["b"], label=f"S_b (Eq. 4b){note}")
     axes[3].axhline(0.0, color="black", linewidth=0.6)
     finite = gaps[["s_a", "s_b"]].to_numpy()
     finite = finite[np.isfinite(finite)]
     if finite.size:
         axes[3].set_ylim(max(finite.min() - 10.0, -200.0), min(finite.max() + 10.0, 300.0))
     for k, role in enumerate(("m", "b", "a")):
-        if role in rules:
+        if role in rules and traj.controller:
             _rule_band(axes[3], rules[role], 0.92 - 0.08 * k, 0.07, traj.step_length)
             axes[3].annotate(role, (0.0, 0.955 - 0.08 * k), xycoords="axes fraction", xytext=(-10, 0),
                              textcoords="offset points", fontsize=7, va="center", color=ROLE_COLOURS[role])  # fmt: skip
+    if not traj.controller:
+        rules = {}
+        axes[3].text(0.5, 0.93, "rules: not available (no controller: SUMO's own car-following and lane changing)",
+                     transform=axes[3].transAxes, ha="center", va="top", fontsize=7, color="0.3")  # fmt: skip
     used = sorted({rule for spans in rules.values() for _, _, rule in spans})
     handles = [plt.Rectangle((0, 0), 1, 1, color=RULE_COLOURS.get(r, "0.5")) for r in used]
-    axes[3].legend(handles + axes[3].get_lines()[:2], used + ["S_a", "S_b"], fontsize=6, ncol=6, loc="lower right")
+    s_labels = ["S_a", "S_b"] if traj.controller else [f"S_{r} (computed, not used by SUMO)" for r in "ab"]
+    axes[3].legend(handles + axes[3].get_lines()[:2], used + s_labels, fontsize=6, ncol=6, loc="lower right")
     for ax in axes[1:]:
         for t, style in ((window["release"], ":"), (window["time"], "--")):
             ax.axvline(t, color="0.3", linewidth=0.7, linestyle=style)
@@ -355,15 +377,22 @@ def merge_picture(traj: Trajectories, site: str, window: dict[str, Any], fig) ->
     axes[0].set_xlabel("")
     axes[1].set_ylabel("speed [m/s]")
     axes[2].set_ylabel("accel. [m/s²]")
-    axes[2].annotate("solid: SUMO; dotted: a (Eq. 2); dashed: a^d", (0.01, 0.04), xycoords="axes fraction",
-                     fontsize=7, color="0.3")  # fmt: skip
+    accel_note = (
+        "solid: SUMO; dotted: a (Eq. 2); dashed: a^d" if traj.controller
+        else "SUMO's acceleration (speed change over a step); a (Eq. 2) and a^d: not available, no controller"
+    )  # fmt: skip
+    axes[2].annotate(accel_note, (0.01, 0.04), xycoords="axes fraction", fontsize=7, color="0.3")
     axes[3].set_ylabel("S [m]")
     axes[3].set_xlabel("t [s]")
+    gate = (
+        f"rule {window['rule']}, S_a = {window['s_a']:.1f} m, S_b = {window['s_b']:.1f} m" if traj.controller
+        else f"SUMO's lane change; S_a = {window['s_a']:.1f} m, S_b = {window['s_b']:.1f} m computed, not used by SUMO"
+    )  # fmt: skip
+    start = "release" if traj.controller else "insertion at x_g"
     axes[0].set_title(
-        f"site {site}, merge {window['index']}: m = {window['m']} at x = {window['x']:.0f} m, "
-        f"t = {window['time']:.1f} s "
-        f"(rule {window['rule']}, S_a = {window['s_a']:.1f} m, S_b = {window['s_b']:.1f} m); "
-        f"b's speed drop {window['disturbance']:.1f} m/s",
+        f"{title_prefix}site {site}, merge {window['index']}: m = {window['m']} at x = {window['x']:.0f} m, "
+        f"t = {window['time']:.1f} s; b's speed drop {window['disturbance']:.1f} m/s\n"
+        f"{gate} (dotted line: m's {start}; dashed: the merge)",
         fontsize=8,
     )
     return {"window": window, "states": series, "gaps": gaps, "rules": rules, "time_space": ts}
@@ -467,6 +496,8 @@ def draw_site(traj: Trajectories, site: str, out_dir: Path, merge: int | None = 
         files += _save(fig, out_dir / f"merge-{site}")
     elif merge is not None:
         raise IndexError(f"--merge {merge}: site {site!r} has no merges")
+    if not traj.controller:  # SUMO's own merging: no controller queue (SUMO's insertion queue is not recorded)
+        return data, files
     fig = plt.figure(figsize=(10, 5), layout="constrained")
     data["queue"] = queue_picture(traj, site, fig)
     files += _save(fig, out_dir / f"queue-{site}")

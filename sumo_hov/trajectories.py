@@ -56,9 +56,9 @@ def window_edges(sites) -> list[str]:
     return list(edges)
 
 
-def fcd_options(folder: Path, sites) -> list[str]:
+def fcd_options(folder: Path, sites, period: float = FCD_PERIOD) -> list[str]:
     """SUMO options that write the FCD of the sites' windows to ``folder/fcd.parquet``
-    (writes the edge selection ``folder/fcd_edges.txt``). ``sites``: resolved
+    (writes the edge selection ``folder/fcd_edges.txt``), every ``period`` seconds. ``sites``: resolved
     :class:`sumo_hov.site.MergeSite` objects (:func:`sumo_hov.site.resolve_sites` resolves a
     user's SiteSpecs before SUMO starts with ``discovery.SumolibQueries``)."""
     folder = Path(folder)
@@ -68,7 +68,7 @@ def fcd_options(folder: Path, sites) -> list[str]:
         "--fcd-output", str(run / run.FCD),
         "--fcd-output.attributes", ",".join(FCD_ATTRIBUTES),
         "--fcd-output.filter-edges.input-file", str(run / run.FCD_EDGES),
-        "--device.fcd.period", f"{FCD_PERIOD:g}",
+        "--device.fcd.period", f"{period:g}",
         "--output.compression", "zstd",
     ]  # fmt: skip
 
@@ -155,6 +155,23 @@ def write_trace(folder: Path, trace: Trace, sites, step_length: float, params, q
     atomic_write(run / run.SITES, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+def write_sumo_sites(folder: Path, sites, step_length: float, params, period: float) -> None:
+    """``sites.json`` of a run without the controller (SUMO's own merging, ``sumo-hov compare``):
+    ``"controller": false``, so ``show`` draws from ``fcd.parquet`` alone (:func:`load` finds
+    the merges in the FCD, :func:`fcd_events`)."""
+    run = RunFolder(Path(folder))
+    windows = tuple(window_of(site, site.av_lanes) for site in sites)
+    record = {
+        "step_length": step_length,
+        "fcd_period": period,
+        "controller": False,
+        "model": dataclasses.asdict(params),
+        "sites": [{**site, "queue": "sumo"} for site in sites_record(sites, windows)],
+    }
+    text = json.dumps(record, indent=2) + "\n"
+    atomic_write(run / run.SITES, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
 def write_trajectories(folder: Path, ctrl) -> None:
     """After a run of your own with :func:`fcd_options` and ``ctrl.record_trajectories()``:
     write the controller's trace, the sites and the events into ``folder`` (what
@@ -199,6 +216,8 @@ class Trajectories:
     params: Any
     step_length: float
     fcd_period: float
+    controller: bool = True
+    """False: a run of SUMO's own merging (no trace; the events are :func:`fcd_events`)."""
 
     def site(self, name: str) -> dict[str, Any]:
         for site in self.sites:
@@ -214,12 +233,67 @@ def check_folder(folder: Path) -> RunFolder:
         raise NoTrajectoriesError(f"{run.path}: no such folder")
     if (run / run.INCOMPLETE).exists():
         raise NoTrajectoriesError(f"{run.path}: incomplete run (see its {run.INCOMPLETE} file)")
+    if _without_controller(run):
+        if not (run / run.FCD).exists():
+            raise NoTrajectoriesError(f"{run.path}: no {run.FCD}: run it with sumo-hov compare --keep-runs --fcd")
+        return run
     if not (run / run.EVENTS).exists():
         raise NoTrajectoriesError(f"{run.path}: not a run folder (no {run.EVENTS})")
     for name in (run.FCD, run.TRACE, run.SITES):
         if not (run / name).exists():
             raise NoTrajectoriesError(f"{run.path}: no {name}: run it with sumo-hov run --fcd")
     return run
+
+
+def _without_controller(run: RunFolder) -> bool:
+    if not (run / run.SITES).exists():
+        return False
+    return json.loads((run / run.SITES).read_text(encoding="utf-8")).get("controller", True) is False
+
+
+EVENT_COLUMNS = ("time", "site", "event", "vehicle", "x", "speed", "a", "b", "m", "rule", "s_a", "s_b")
+
+
+def fcd_events(fcd, params, step_length: float):
+    """The events of a run without the controller, from its FCD (every step): ``inserted``
+    (a ramp vehicle's first sample, on the ramp) and ``merge`` (its first sample on the AV
+    lane after one on a ramp lane): x and speed of m then, its leader a and follower b on the
+    AV lane at that sample (nearest x above and below), and S_a, S_b of Eq. (4) from those
+    samples (computed for comparison: SUMO does not use them; inf where a or b is missing),
+    rule ``sumo``. In the order of events.csv (time, then site)."""
+    import pandas as pd
+
+    from sumo_hov.merge import s_a, s_b
+
+    rows = []
+    for site, f in fcd.groupby("site", sort=False):
+        av = f[f["where"] == "av"]
+        by_time = dict(tuple(av.groupby("time")[["vehicle", "x", "speed"]]))
+        for vid, v in f.groupby("vehicle", sort=False):
+            on_ramp = v["where"].to_numpy() == "ramp"
+            if not on_ramp.any():
+                continue
+            first = v.iloc[0]
+            if on_ramp[0]:
+                rows.append({"time": first["time"], "site": site, "event": "inserted", "vehicle": vid,
+                             "x": first["x"], "speed": first["speed"], "rule": "sumo"})  # fmt: skip
+            changed = on_ramp[:-1] & ~on_ramp[1:]
+            for k in changed.nonzero()[0] + 1:
+                row = v.iloc[k]
+                t, x, u = float(row["time"]), float(row["x"]), float(row["speed"])
+                lane = by_time[t]
+                ahead, behind = lane[lane["x"] > x], lane[(lane["x"] < x) & (lane["vehicle"] != vid)]
+                lead = ahead.loc[ahead["x"].idxmin()] if len(ahead) else None
+                follow = behind.loc[behind["x"].idxmax()] if len(behind) else None
+                rows.append({
+                    "time": t, "site": site, "event": "merge", "vehicle": vid, "x": x, "speed": u,
+                    "a": None if lead is None else lead["vehicle"], "b": None if follow is None else follow["vehicle"],
+                    "rule": "sumo",
+                    "s_a": math.inf if lead is None else float(s_a(lead["x"], lead["speed"], x, u, params)),
+                    "s_b": math.inf if follow is None else float(s_b(x, u, follow["x"], follow["speed"], params)),
+                })  # fmt: skip
+    out = pd.DataFrame(rows, columns=list(EVENT_COLUMNS))
+    return out.sort_values(["time", "site"], kind="stable").reset_index(drop=True)
 
 
 def _fcd_in_sites(raw, sites: list[dict[str, Any]], step_length: float):
@@ -257,6 +331,12 @@ def load(folder: Path) -> Trajectories:
     record = json.loads((run / run.SITES).read_text(encoding="utf-8"))
     sites = record["sites"]
     fcd = _fcd_in_sites(pd.read_parquet(run / run.FCD), sites, record["step_length"])
+    params = ModelParams(**record["model"])
+    if record.get("controller", True) is False:
+        trace = pd.DataFrame({name: pd.Series(dtype="float64" if TRACE_KINDS[name] == "float" else "object")
+                              for name in COLUMNS})  # fmt: skip
+        return Trajectories(fcd, trace, None, fcd_events(fcd, params, record["step_length"]), sites, params,
+                            record["step_length"], record["fcd_period"], controller=False)  # fmt: skip
     trace = pd.read_parquet(run / run.TRACE)
     trace["time"] = trace["time"].round(6)
     queue = pd.read_parquet(run / run.QUEUE) if (run / run.QUEUE).exists() else None
@@ -286,6 +366,12 @@ def states(traj: Trajectories, site: str, vid: str, t0: float = -math.inf, t1: f
 
     dt = traj.step_length
     f = traj.fcd[(traj.fcd["site"] == site) & (traj.fcd["vehicle"] == vid)]
+    if not traj.controller:  # SUMO's own merging: the FCD alone, no controller state, no rule
+        out = f[["time", "x", "speed"]].reset_index(drop=True)
+        step, dv = np.diff(out["time"].to_numpy()), np.diff(out["speed"].to_numpy())
+        out["acceleration"] = np.r_[np.nan, np.where(np.isclose(step, dt), dv / dt, np.nan)]
+        out["a"], out["a_des"], out["rule"], out["traced"] = np.nan, np.nan, "sumo", False
+        return out[(out["time"] >= t0 - 1e-9) & (out["time"] <= t1 + 1e-9)].reset_index(drop=True)
     tr = traj.trace[(traj.trace["site"] == site) & (traj.trace["vehicle"] == vid)]
     samples = pd.concat([tr[["time", "x", "v"]].rename(columns={"v": "speed"}), f[["time", "x", "speed"]]])
     samples = samples.drop_duplicates("time").sort_values("time")  # a trace row first
@@ -308,5 +394,6 @@ def states(traj: Trajectories, site: str, vid: str, t0: float = -math.inf, t1: f
 
 __all__ = [
     "FCD_ATTRIBUTES", "NoTrajectoriesError", "Trajectories", "check_folder", "fcd_options", "load",
-    "plugin_fcd_options", "states", "window_edges", "window_of", "write_trace", "write_trajectories",
+    "fcd_events", "plugin_fcd_options", "states", "window_edges", "window_of", "write_sumo_sites", "write_trace",
+    "write_trajectories",
 ]  # fmt: skip
