@@ -237,12 +237,22 @@ def check_folder(folder: Path) -> RunFolder:
         if not (run / run.FCD).exists():
             raise NoTrajectoriesError(f"{run.path}: no {run.FCD}: run it with sumo-hov compare --keep-runs --fcd")
         return run
+    if _sumo_case(run):
+        raise NoTrajectoriesError(f"{run.path}: a SUMO case without trajectories: compare --keep-runs --fcd")
     if not (run / run.EVENTS).exists():
         raise NoTrajectoriesError(f"{run.path}: not a run folder (no {run.EVENTS})")
     for name in (run.FCD, run.TRACE, run.SITES):
         if not (run / name).exists():
             raise NoTrajectoriesError(f"{run.path}: no {name}: run it with sumo-hov run --fcd")
     return run
+
+
+def _sumo_case(run: RunFolder) -> bool:
+    """A run folder of SUMO's own merging (``sumo-hov compare``: its result row has kind sumo)."""
+    try:
+        return json.loads((run / run.RESULT).read_text(encoding="utf-8")).get("kind") == "sumo"
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def _without_controller(run: RunFolder) -> bool:

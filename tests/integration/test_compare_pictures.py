@@ -135,3 +135,20 @@ def test_the_sumo_time_space_diagram_runs_forward_and_marks_every_merge(sumo_dra
     # every ramp path starts at x_g, where SUMO inserted the vehicle
     assert all(x[0] == pytest.approx(BASE.geometry.hold_x, abs=1e-6) for _, x, _ in ts["ramp_paths"].values())
     assert {p.stem for p in drawn["files"]["ramp"]} == {"time_space-ramp", "merge-ramp"}  # no controller queue
+
+
+def test_show_refuses_a_sumo_case_without_its_fcd_with_exit_2_and_one_line(kept, tmp_path, capsys):
+    import shutil
+
+    from sumo_hov.cli import main
+
+    spec, _ = kept["sumo_krauss"]
+    bare = tmp_path / "bare"
+    shutil.copytree(spec["out"], bare, ignore=shutil.ignore_patterns("fcd.parquet", "sites.json"))
+    assert main(["show", str(bare), "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "SUMO case" in err and "--keep-runs --fcd" in err
+    (bare / "sites.json").write_text((Path(spec["out"]) / "sites.json").read_text())
+    assert main(["show", str(bare), "--out", str(tmp_path / "p")]) == 2
+    assert "no fcd.parquet" in capsys.readouterr().err
+    assert not (tmp_path / "p").exists()
