@@ -378,13 +378,7 @@ def chart_frame(chart: list[tuple[dict, SearchResult | None]], key: str, metric:
 
 
 def write_chart(chart: list[tuple[dict, SearchResult | None]], key: str, metric: str, out) -> list:
-    """The design chart: the optimum of ``key`` (with its interval) against the first --over key,
-    one series per value of the second; as ``chart_<metric>`` Parquet, CSV, PNG and SVG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """The design chart as ``chart_<metric>`` Parquet, CSV, PNG and SVG (:func:`plot_chart`)."""
     from sumo_hov.files import atomic_write
 
     table = chart_frame(chart, key, metric)
@@ -392,17 +386,30 @@ def write_chart(chart: list[tuple[dict, SearchResult | None]], key: str, metric:
     atomic_write(stem.with_suffix(".parquet"), table.to_parquet)
     atomic_write(stem.with_suffix(".csv"), lambda p: table.to_csv(p, index=False))
     over = [k.split(".", 1)[1] for k in chart[0][0]]
+    maximise = any(r is not None and r.maximise for _, r in chart)
+    return [stem.with_suffix(".parquet"), *plot_chart(table, over, key, metric, stem, maximise)]
+
+
+def plot_chart(table, over: list[str], key: str, metric: str, stem, maximise: bool = False) -> list:
+    """The optimum of ``key`` (bars: the interval of the optimum) against the first --over key,
+    one series per value of the second (dodged sideways so that equal optima stay visible)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     x, series = over[0], (over[1] if len(over) > 1 else None)
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    groups = table.groupby(series, sort=True) if series else [(None, table)]
-    for value, group in groups:
+    groups = list(table.groupby(series, sort=True)) if series else [(None, table)]
+    span = float(table[x].max() - table[x].min()) or 1.0
+    for k, (value, group) in enumerate(groups):
         group = group.sort_values(x)
+        dodge = (k - (len(groups) - 1) / 2) * 0.02 * span
         yerr = [group["best"] - group["lo"], group["hi"] - group["best"]]
-        ax.errorbar(group[x], group["best"], yerr=yerr, marker="o", capsize=3,
+        ax.errorbar(group[x] + dodge, group["best"], yerr=yerr, marker="o", capsize=3,
                     label=f"{series} = {value:g}" if series else None)  # fmt: skip
     ax.set_xlabel(x)
     ax.set_ylabel(f"optimal {key.split('.', 1)[1]}")
-    maximise = any(r is not None and r.maximise for _, r in chart)
     ax.set_title(f"{key.split('.', 1)[1]} {'maximising' if maximise else 'minimising'} {metric} "
                  "(bars: not resolved from the optimum)", fontsize=8)  # fmt: skip
     ax.grid(alpha=0.3)
@@ -413,4 +420,4 @@ def write_chart(chart: list[tuple[dict, SearchResult | None]], key: str, metric:
     for p in paths:
         fig.savefig(p, dpi=130)
     plt.close(fig)
-    return [stem.with_suffix(".parquet"), *paths]
+    return paths
