@@ -556,6 +556,9 @@ def main(argv: list[str] | None = None) -> int:
     from sumo_hov.optimise import SearchError
     from sumo_hov.sim import SumoError
 
+    stages = ((NetconvertError, "network stage failed"), (SumoError, "simulation stage failed"),
+              (SearchError, "optimise failed"), (ClusterError, "cluster stage failed"),
+              (OutputError, "writing the output failed"))  # fmt: skip
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -564,20 +567,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"sumo-hov: error: {err}", file=sys.stderr)
         return EXIT_USAGE
-    except NetconvertError as err:
-        print(f"sumo-hov: network stage failed: {err}", file=sys.stderr)
-        return EXIT_FAILURE
-    except SumoError as err:
-        print(f"sumo-hov: simulation stage failed: {err}", file=sys.stderr)
-        return EXIT_FAILURE
-    except SearchError as err:
-        print(f"sumo-hov: optimise failed: {err}", file=sys.stderr)
-        return EXIT_FAILURE
-    except ClusterError as err:
-        print(f"sumo-hov: cluster stage failed: {err}", file=sys.stderr)
-        return EXIT_FAILURE
-    except OutputError as err:
-        print(f"sumo-hov: writing the output failed: {err}", file=sys.stderr)
+    except tuple(kind for kind, _ in stages) as err:  # a stage failed: one line naming it
+        stage = next(label for kind, label in stages if isinstance(err, kind))
+        print(f"sumo-hov: {stage}: {err}", file=sys.stderr)
         return EXIT_FAILURE
     except KeyboardInterrupt:
         print("sumo-hov: interrupted", file=sys.stderr)

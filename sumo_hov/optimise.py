@@ -255,12 +255,7 @@ def plot(result: SearchResult, param: str, metric: str, stem) -> list:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(f"{metric}: {'max' if result.maximise else 'min'} over {param} ({len(xs)} candidates)", fontsize=9)
-    fig.tight_layout()
-    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    for p in paths:
-        fig.savefig(p, dpi=130)
-    plt.close(fig)
-    return paths
+    return _save(fig, stem)
 
 
 # --- on SUMO: each ask is a sweep into one folder --------------------------------------------
@@ -415,9 +410,16 @@ def plot_chart(table, over: list[str], key: str, metric: str, stem, maximise: bo
     ax.grid(alpha=0.3)
     if series:
         ax.legend(fontsize=7)
+    return _save(fig, stem)
+
+
+def _save(fig, stem) -> list:
+    """Write ``fig`` as ``stem``.png and .svg and close it; return the two paths."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    for p in paths:
-        fig.savefig(p, dpi=130)
+    for path in paths:
+        fig.savefig(path, dpi=130)
     plt.close(fig)
     return paths
