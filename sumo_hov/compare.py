@@ -167,7 +167,8 @@ def observer_for(scenario: Scenario):
     p = scenario.model
     av = dict(site.av_lanes)
     lanes = {**av, **{lane: x + site.s0 for lane, x in site.ramp_lanes.items()}}
-    accounting = LaneAccounting(scenario.run.step_length, p.vehicle_length, p.d_max, frozenset(site.accel_lanes))
+    accounting = LaneAccounting(scenario.run.step_length, p.vehicle_length, p.d_max, frozenset(site.accel_lanes),
+                                ramp_prefix=RAMP_PREFIX)  # fmt: skip
 
     def observe(session) -> None:
         rows = session.lane_states(lanes)

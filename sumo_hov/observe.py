@@ -61,10 +61,15 @@ class LaneAccounting:
         vehicle_length: length subtracted from front-to-front distances [m].
         d_max: deceleration above which a braking counts (the vType's decel) [m/s^2].
         accel_lanes: the ramp lanes that lie beside the AV lane (the merge region).
+        ramp_prefix: IDs of the ramp vehicles; a vehicle with another ID on a ramp lane (a
+            mainline AV that SUMO's lane changer moved onto the acceleration lane) neither
+            merges nor fails ("": every vehicle on a ramp lane is a ramp vehicle).
     """
 
-    def __init__(self, dt: float, vehicle_length: float, d_max: float, accel_lanes: frozenset[str]):
-        self.dt, self.length, self.accel_lanes = dt, vehicle_length, accel_lanes
+    def __init__(
+        self, dt: float, vehicle_length: float, d_max: float, accel_lanes: frozenset[str], ramp_prefix: str = ""
+    ):
+        self.dt, self.length, self.accel_lanes, self.ramp_prefix = dt, vehicle_length, accel_lanes, ramp_prefix
         self._brake_dv = (d_max + BRAKE_TOL) * dt
         self.seen = Observed()
         self._speed: dict[str, float] = {}  # every vehicle seen the step before -> its speed then
@@ -110,6 +115,8 @@ class LaneAccounting:
         on_ramp = set()
         for vid, lane, v in ramp:
             now[vid] = v
+            if not vid.startswith(self.ramp_prefix):
+                continue  # a mainline AV on a ramp lane: not a merging vehicle
             on_ramp.add(vid)
             if v < STANDSTILL and lane in self.accel_lanes:
                 s.failed.add(vid)

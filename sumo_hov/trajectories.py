@@ -31,6 +31,7 @@ from typing import Any
 
 from sumo_hov.config import ModelParams
 from sumo_hov.control.trace import COLUMNS, Trace, Window, window_lanes, window_of
+from sumo_hov.demand import RAMP_PREFIX
 from sumo_hov.files import RunFolder, atomic_write
 
 FCD_ATTRIBUTES = ("speed", "lane", "pos")
@@ -281,8 +282,8 @@ def fcd_events(fcd, params, step_length: float):
         by_time = dict(tuple(av.groupby("time")[["vehicle", "x", "speed"]]))
         for vid, v in f.groupby("vehicle", sort=False):
             on_ramp = v["where"].to_numpy() == "ramp"
-            if not on_ramp.any():
-                continue
+            if not on_ramp.any() or not str(vid).startswith(RAMP_PREFIX):
+                continue  # a mainline AV SUMO moved onto the acceleration lane does not merge
             first = v.iloc[0]
             if on_ramp[0]:
                 rows.append({"time": first["time"], "site": site, "event": "inserted", "vehicle": vid,

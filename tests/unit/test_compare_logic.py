@@ -256,3 +256,14 @@ def test_without_a_finished_sumo_hov_run_there_is_no_best_t_v_and_the_table_stil
     comparison = Comparison(Scenario(), 3, grid=(2.5,), sumo=("sumo_acc",))
     text = markdown(summary_table(results, "hov_tv2.5"), comparison, math.nan, "hov_tv2.5")
     assert "best T_v of the grid = none (no run finished)" in text and "| sumo_acc | 31.167 ± " in text
+
+
+def test_a_mainline_av_moved_onto_the_acceleration_lane_neither_merges_nor_fails():
+    """Review finding: in SUMO's cases LC2013 may move a mainline AV onto the acceleration
+    lane and back (av.75 in a kept sumo_acc run); it was counted as a merge and a failed merge."""
+    acc = LaneAccounting(DT, 5.0, 2.0, ACCEL, ramp_prefix="ramp.")
+    acc.step([("av.1", 100.0, 38.0)], [("av.2", "merge_3", 0.0), ("ramp.0", "merge_3", 30.0)])
+    acc.step([("av.1", 103.8, 38.0)], [("av.2", "merge_3", 0.0), ("ramp.0", "merge_3", 30.0)])
+    acc.step([("av.2", 60.0, 0.5), ("ramp.0", 80.0, 30.0), ("av.1", 107.6, 38.0)], [])
+    assert acc.seen.merges == 1 and acc.seen.merge_x == [80.0]  # ramp.0 only
+    assert not acc.seen.failed  # av.2 stood on the acceleration lane: not a failed merge
