@@ -151,8 +151,9 @@ class Comparison:
 
 
 def case_run_id(case: Case, scenario: Scenario) -> str:
-    """A stable id of a run: the hash of its case and resolved scenario."""
-    text = json.dumps({"kind": case.kind, "method": case.method, "scenario": scenario.to_dict()}, sort_keys=True)
+    """A stable id of a run: the hash of its case and resolved scenario (neutral keys at their
+    defaults left out, as for sweep runs, so a key added later keeps recorded runs valid)."""
+    text = json.dumps({"kind": case.kind, "method": case.method, "scenario": scenario.identity()}, sort_keys=True)
     return "c" + hashlib.sha256(text.encode()).hexdigest()[:15]
 
 

@@ -267,3 +267,13 @@ def test_a_mainline_av_moved_onto_the_acceleration_lane_neither_merges_nor_fails
     acc.step([("av.2", 60.0, 0.5), ("ramp.0", 80.0, 30.0), ("av.1", 107.6, 38.0)], [])
     assert acc.seen.merges == 1 and acc.seen.merge_x == [80.0]  # ramp.0 only
     assert not acc.seen.failed  # av.2 stood on the acceleration lane: not a failed merge
+
+
+def test_a_cases_run_id_ignores_neutral_keys_at_their_defaults():
+    from sumo_hov.compare import Case, case_run_id
+    from sumo_hov.config import Scenario
+
+    base = Scenario()
+    case = Case("sumo_krauss", "sumo", "sumo_krauss")
+    assert case_run_id(case, base.with_values({"comms.delay": 0.0})) == case_run_id(case, base)
+    assert case_run_id(case, base.with_values({"comms.delay": 0.2})) != case_run_id(case, base)
