@@ -46,6 +46,25 @@ def held_demand(x_lead, v_lead, a_lead, x, v, a, dt: float, mid_lag: float, p: M
     return (big_l - p.xi * a * (1.0 - mid_lag)) / (1.0 + p.xi * mid_lag)
 
 
+def held_demand_of(dt: float, mid_lag: float, p: ModelParams):
+    """:func:`held_demand` for one step length and parameter set, as a function of the six
+    states only: the constants folded once (the per-step loop's form), the arithmetic in the
+    same order, so its results are bit-identical (tested)."""
+    half = 0.5 * dt
+    half_sq = 0.5 * half * half
+    gain, big_d, h, k = p.alpha / p.h, p.D, p.h, p.k
+    xi, lag_rest, denominator = p.xi, 1.0 - mid_lag, 1.0 + p.xi * mid_lag
+
+    def demand(x_lead: float, v_lead: float, a_lead: float, x: float, v: float, a: float) -> float:
+        dv = v_lead - v
+        big_l = gain * ((x_lead - x) + dv * half + (a_lead - a) * half_sq - big_d - h * (v + a * half)) + k * (
+            dv + (a_lead - a) * half
+        )
+        return (big_l - xi * a * lag_rest) / denominator
+
+    return demand
+
+
 def mid_lag_factor(dt: float, tau: float) -> float:
     """1 - e^(-dt/(2 tau)), the share of the way to a held demand that Eq. (2) covers in half
     a step (1 for tau = 0)."""

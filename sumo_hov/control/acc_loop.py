@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sumo_hov.acc import held_demand, vehicle_step
+from sumo_hov.acc import held_demand_of, vehicle_step
 from sumo_hov.config import ModelParams
 from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.records import LaneStats, StepTiming
@@ -94,6 +94,7 @@ class AccLoop:
         self.updates = 0
         """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
         self._d_prime = p.brake_factor * p.d_max
+        self._demand = held_demand_of(timing.dt, timing.mid_lag, p)
 
     def todo(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int]):
         """Line-up indices to update this step, in line-up order (the sums of Eqs. 6-7 add in
@@ -104,8 +105,10 @@ class AccLoop:
         index = view.index
         todo = {index[vid] for vid in view.active_ids}
         todo.update([i - 1 for i in todo if i > 0])
-        todo.update(overrides)
-        todo.update(braking)
+        if overrides:
+            todo.update(overrides)
+        if braking:
+            todo.update(braking)
         return sorted(todo)
 
     def run(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int], seen=None) -> None:
@@ -115,41 +118,46 @@ class AccLoop:
         n = len(ids)
         todo = self.todo(view, lineup, overrides, braking)
         d_max, a_max, v_max, length, d_prime = p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime
-        dt, decay, gain, mid_lag = self.timing.dt, self.timing.decay, self.timing.gain, self.timing.mid_lag
+        dt, decay, gain = self.timing.dt, self.timing.decay, self.timing.gain
         v_lo, v_hi = -_TOL, v_max + _TOL
+        demand, settle = self._demand, -SETTLE_DEMAND
         stats, set_speed, leaving, trace = self.stats, self._set_speed, self.leaving, self.trace
-        xs, vs = view.read(sorted({*todo, *(i + 1 for i in todo if i + 1 < n)}))
+        reads = set(todo)
+        reads.update([i + 1 for i in todo if i + 1 < n])
+        xs, vs = view.read(sorted(reads))
         acc, causes = [], []
+        min_gap = stats.min_gap
         for i in todo:
             vid = ids[i]
             st = state[vid]
             x, v, a = xs[i], vs[i], st.a
             # measure (Eqs. 6-7 and the safety checks)
-            if st.v_seen is not None and v != st.v_seen:
-                acc.append((v - st.v_seen) / dt)
+            v_seen = st.v_seen
+            if v_seen is not None and v != v_seen:
+                acc.append((v - v_seen) / dt)
                 causes.append(st.cause)
             st.v_seen = v
             if v < v_lo or v > v_hi:
                 stats.speed_violations += 1
-            # command: Eq. (1) at the middle of the step, held over it
+            # command: Eq. (1) at the middle of the step, held over it (acc.held_demand)
             if i + 1 < n:
                 x_lead = xs[i + 1]
                 lead = state[ids[i + 1]]
                 if seen is None:
-                    a_des = held_demand(x_lead, vs[i + 1], lead.a, x, v, a, dt, mid_lag, p)
+                    a_des = demand(x_lead, vs[i + 1], lead.a, x, v, a)
                 else:  # its own state exact, its leader's as received
-                    x_seen, v_seen, a_seen = seen.state(i + 1)
-                    a_des = held_demand(x_seen, v_seen, a_seen, x, v, a, dt, mid_lag, p)
+                    x_seen, v_lead_seen, a_seen = seen.state(i + 1)
+                    a_des = demand(x_seen, v_lead_seen, a_seen, x, v, a)
                 if st.cause < 0:
                     st.cause = lead.cause  # a disturbance travels upstream with its site
                 gap = (x_lead - x) - length
-                if gap < stats.min_gap:
-                    stats.min_gap = gap
+                if gap < min_gap:
+                    min_gap = gap
                 if gap < 0:
                     stats.negative_gaps += 1
+                a_des = a_eq1 = min(max(a_des, -d_max), a_max)  # Eq. (3a)
             else:
-                a_des = np.inf  # free road
-            a_des = a_eq1 = min(max(a_des, -d_max), a_max)  # Eq. (3a)
+                a_des = a_eq1 = a_max  # free road: Eq. (1) is +inf, Eq. (3a) a_max
             if leaving and vid in leaving:
                 a_des = min(a_des, self._leave_demand(vid, v))
             a_capped = a_des
@@ -169,13 +177,14 @@ class AccLoop:
                 and v_new == v_max
                 and a == 0.0
                 and a_new == 0.0
-                and a_des >= -SETTLE_DEMAND
+                and a_des >= settle
                 and not (leaving and vid in leaving)
             ):
                 active.discard(vid)  # a no-op, and stays one while its leader is settled
                 st.cause = -1
             else:
                 active.add(vid)
+        stats.min_gap = min_gap
         self.updates += len(todo)
         if acc:
             self._add_accelerations(acc)

@@ -227,3 +227,19 @@ def test_the_lanes_sums_of_eqs_6_7_add_as_numpys_reduction_does():
         n = int(rng.integers(1, 20))
         values = list((rng.uniform(0.0, 1.0, n) * 10.0 ** rng.integers(-9, 3, n)) ** 2)
         assert _sum(values) == float(np.sum(values))
+
+
+def test_the_held_demand_with_folded_constants_is_bit_identical():
+    """acc.held_demand_of (the ACC loop's form) gives held_demand's value, bit for bit."""
+    from sumo_hov.acc import held_demand_of
+
+    rng = np.random.default_rng(1)
+    for dt, tau in ((0.1, 0.5), (0.05, 0.5), (0.2, 0.0)):
+        mid_lag = mid_lag_factor(dt, tau)
+        demand = held_demand_of(dt, mid_lag, P)
+        for _ in range(3000):
+            x = float(rng.uniform(0, 5000))
+            row = (x + float(rng.uniform(0, 120)), float(rng.uniform(0, 38)), float(rng.uniform(-9, 3)), x,
+                   float(rng.uniform(0, 38)), float(rng.uniform(-9, 3)))  # fmt: skip
+            assert demand(*row) == held_demand(*row, dt, mid_lag, P)
+        assert demand(np.inf, 38.0, 0.0, 0.0, 20.0, 0.0) == np.inf
