@@ -5,13 +5,17 @@
 Runs, on the same generated files of the scenario (default: the embedded default):
   (a) plain ``sumo`` with the AVs on SUMO's own ACC car-following model (no controller,
       no ramp vehicles: the controller adds those);
+  (a2) the files of (a) stepped through libsumo from Python, nothing else: SUMO's
+      shared-library build on the same work (a2/a is that build's cost, which sumo-hov
+      cannot change; b/a2 is sumo-hov's on that build);
   (b) sumo-hov on libsumo;
   (c) sumo-hov on TraCI.
 Each is a fresh child process; wall time, CPU time (child and its waited-for children)
-and peak RSS come from ``os.wait4``. The cases run in ``--repeat`` rounds of (a, b, c), so
-that a slow spell of a shared machine slows every case alike; medians are printed with
+and peak RSS come from ``os.wait4``. The cases run in ``--repeat`` rounds of (a, a2, b, c),
+so that a slow spell of a shared machine slows every case alike; medians are printed with
 the fastest wall time, microseconds per vehicle-step (vehicle-steps from SUMO's tripinfo,
-unfinished trips included), and the ratios b/a and c/b of the medians and of each round.
+unfinished trips included), and the ratios b/a, a2/a, b/a2 and c/b of the medians and of
+each round.
 """
 
 from __future__ import annotations
@@ -44,6 +48,15 @@ scenario = load_scenario(sys.argv[1])
 simulate(scenario, NetworkSpec(scenario.geometry), Path(sys.argv[2]), sys.argv[3], extra_args=sys.argv[4:])
 """
 
+PLAIN_LIBSUMO = """
+import sys
+import libsumo
+libsumo.start(["sumo", "-c", sys.argv[1], *sys.argv[3:]])
+for _ in range(int(sys.argv[2])):
+    libsumo.simulationStep()
+libsumo.close()
+"""
+
 
 def timed(cmd: list[str]) -> dict[str, float]:
     """Run a command as a child; its wall time, CPU time and peak RSS."""
@@ -70,8 +83,11 @@ def measure(scenario: Scenario, folder: Path, repeat: int, traci: bool = True) -
     write_routes(plain / ROUTES, scenario, NetworkSpec(scenario.geometry), sched, av_model="ACC")
     toml = hov / "scenario.toml"
     unfinished = ["--tripinfo-output.write-unfinished", "true"]
+    n_steps = round(scenario.run.duration / scenario.run.step_length)
     cases = {
         "a_plain_sumo": [sumolib.checkBinary("sumo"), "-c", str(plain / "hov.sumocfg"), *unfinished],
+        "a2_plain_libsumo": [sys.executable, "-c", PLAIN_LIBSUMO, str(plain / "hov.sumocfg"), str(n_steps)]
+        + unfinished,
         "b_libsumo": [sys.executable, "-c", CHILD, str(toml), str(cfg), "libsumo", *unfinished],
         "c_traci": [sys.executable, "-c", CHILD, str(toml), str(cfg), "traci", *unfinished],
     }
@@ -91,17 +107,21 @@ def measure(scenario: Scenario, folder: Path, repeat: int, traci: bool = True) -
         row["us_per_vehicle_step"] = 1e6 * row["wall_s"] / steps
         out[name] = row
         print(
-            f"{name:14s} wall {row['wall_s']:7.2f} s (min {row['wall_min_s']:6.2f})  cpu {row['cpu_s']:7.2f} s  "
+            f"{name:16s} wall {row['wall_s']:7.2f} s (min {row['wall_min_s']:6.2f})  cpu {row['cpu_s']:7.2f} s  "
             f"peak RSS {row['peak_rss_mb']:7.1f} MB  {row['us_per_vehicle_step']:6.2f} us/vehicle-step",
             flush=True,
         )
+
+    def per_round(num: str, den: str) -> list[float]:
+        return [n["wall_s"] / d["wall_s"] for d, n in zip(runs[den], runs[num], strict=True)]
+
     out["round_ratios"] = {
-        "b/a": [b["wall_s"] / a["wall_s"] for a, b in zip(runs["a_plain_sumo"], runs["b_libsumo"], strict=True)]
+        "b/a": per_round("b_libsumo", "a_plain_sumo"),
+        "a2/a": per_round("a2_plain_libsumo", "a_plain_sumo"),
+        "b/a2": per_round("b_libsumo", "a2_plain_libsumo"),
     }
     if "c_traci" in runs:
-        out["round_ratios"]["c/b"] = [
-            c["wall_s"] / b["wall_s"] for b, c in zip(runs["b_libsumo"], runs["c_traci"], strict=True)
-        ]
+        out["round_ratios"]["c/b"] = per_round("c_traci", "b_libsumo")
     return out
 
 
@@ -125,6 +145,10 @@ def main() -> None:
         f"b/a (libsumo / plain sumo) = {b['wall_s'] / a['wall_s']:.2f} (medians); "
         f"per round: median {statistics.median(ba):.2f}, range {min(ba):.2f}-{max(ba):.2f}"
     )
+    for key, what in (("a2/a", "plain libsumo / plain sumo: SUMO's shared-library build"),
+                      ("b/a2", "libsumo / plain libsumo: sumo-hov on the same build")):  # fmt: skip
+        r = ratios[key]
+        print(f"{key:4s} ({what}) per round: median {statistics.median(r):.2f}, range {min(r):.2f}-{max(r):.2f}")
     if "c_traci" in res:
         print(
             f"c/b (traci / libsumo)      = {res['c_traci']['wall_s'] / b['wall_s']:.2f} (medians); "
