@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import socket
 from pathlib import Path
 from typing import Any
@@ -102,6 +103,32 @@ def pending(sweep: Sweep, out: Path, retry_failed: bool = False) -> tuple[list[R
                 continue
         todo.append(run)
     return todo, kept
+
+
+def adopt_done(runs: list[RunSpec], out: Path, others: list[Path], keep_files: bool) -> list[RunSpec]:
+    """Take over the finished runs of other sweep folders that are the same runs (the same
+    run id: the hash of the scenario's identity, seed included), so that a run two figures
+    share is run once; returns the runs still to do. The adopted row is this sweep's row
+    (its point and seed index) with the other run's metrics; its run folder is copied."""
+    todo = []
+    for run in runs:
+        found = None
+        for other in others:
+            row_file = Path(other) / ROWS / f"{run.run_id}.json"
+            if row_file.is_file():
+                row = json.loads(row_file.read_text(encoding="utf-8"))
+                if row.get("status") == "done" and row.get("run_id") == run.run_id:
+                    found = other, row
+                    break
+        if found is None:
+            todo.append(run)
+            continue
+        other, row = found
+        folder = Path(other) / "runs" / run.run_id
+        if folder.is_dir() and not (out / "runs" / run.run_id).exists():
+            shutil.copytree(folder, out / "runs" / run.run_id)
+        write_row(out, make_row(_spec(run, out, keep_files), row))
+    return todo
 
 
 def expected_run_s(scenario: Scenario) -> float:
@@ -190,8 +217,11 @@ def run_sweep(
     retry_failed: bool = False,
     csv: bool = False,
     progress: bool = True,
+    reuse: list[Path] = (),
 ) -> dict[str, Any]:
-    """Run every missing run of ``sweep`` into ``out`` and write the tables; return counts."""
+    """Run every missing run of ``sweep`` into ``out`` and write the tables; return counts.
+    ``reuse``: other sweep folders whose finished runs are taken over where they are the
+    same runs (:func:`adopt_done`), instead of running them again."""
     out = Path(out)
     if jobs is not None and jobs < 1:
         raise ConfigError(f"--jobs: expected a whole number >= 1, got {jobs}")
@@ -206,10 +236,10 @@ def run_sweep(
     )
     out.mkdir(parents=True, exist_ok=True)
     with SweepLock(out):
-        return _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress)
+        return _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress, reuse)
 
 
-def _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress) -> dict[str, Any]:
+def _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress, reuse=()) -> dict[str, Any]:
     tmp = out / "runs" / TMP_DIR
     if tmp.is_dir():  # a killed sweep's runs in flight: their workers stopped, their files cleared
         stop_orphans(tmp)
@@ -221,6 +251,12 @@ def _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress) ->
     except OSError as err:
         raise OutputError(f"cannot write {SWEEP_COPY} and {PLAN} into {out}: {err.strerror or err}") from None
     todo, kept = pending(sweep, out, retry_failed)
+    if reuse:
+        try:
+            left = adopt_done(todo, out, list(reuse), keep_files)
+        except OSError as err:
+            raise OutputError(f"cannot take over the shared runs into {out}: {err.strerror or err}") from None
+        kept, todo = kept + len(todo) - len(left), left
     specs = [_spec(run, out, keep_files) for run in todo]
     timeout = sweep.timeout_s or max(600.0, 20 * expected_run_s(sweep.base.with_values(sweep.fixed)))
     bar = None

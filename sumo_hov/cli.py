@@ -158,6 +158,7 @@ def _sweep_and_plot(sweep, out: Path, args: argparse.Namespace) -> int:
     counts = run_sweep(
         sweep, out, jobs=args.jobs, dask=args.dask, dask_local=args.dask_local, keep_files=args.keep_files,
         retry_failed=args.retry_failed, csv=args.csv, progress=sys.stderr.isatty(),
+        reuse=[folder for folder in getattr(args, "reuse", []) if (folder / "rows").is_dir()],
     )  # fmt: skip
     print(f"{sweep.name}: {counts['runs']} runs in {out} ({counts['ran']} run now, {counts['kept']} kept, "
           f"{counts['failed']} failed)")  # fmt: skip
@@ -208,6 +209,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 STUDIES = ("convergence", "ablation")
 """Paired studies of `reproduce`: a table of paired effects instead of a figure."""
+FIGURES = ("fig3", "fig4", "fig5")
+"""The paper's figures, whose sweeps take over each other's identical runs."""
 
 
 def _write_study(name: str, out: Path) -> None:
@@ -233,7 +236,7 @@ def _write_study(name: str, out: Path) -> None:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from sumo_hov.batch import load_sweep
 
-    names = ["fig3", "fig4", "fig5"] if args.figure == "all" else [args.figure]
+    names = list(FIGURES) if args.figure == "all" else [args.figure]
     status = 0
     for name in names:
         sweep = load_sweep(_scenarios_dir() / f"{name}.toml")
@@ -241,8 +244,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             sweep = sweep.with_quick()
         sweep = _apply_sweep_overrides(sweep, args)
         base = Path(args.out) if args.out else Path("sweeps")
-        out = base / (f"{name}-quick" if args.quick else name)
+        folder = "{}-quick" if args.quick else "{}"
+        out = base / folder.format(name)
         args.plot = name not in STUDIES
+        # the figures share runs (Fig. 4 at v_max 38 m/s is Fig. 3 at T_v 0 and 2.5 s): run once
+        args.reuse = [base / folder.format(other) for other in FIGURES if other != name] if name in FIGURES else []
         status = max(status, _sweep_and_plot(sweep, out, args))
         if name in STUDIES:
             _write_study(name, out)
@@ -525,7 +531,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_options(cmd["sweep"])
     for name in ("plot", "report"):
         cmd[name].add_argument("folder", help="a sweep's output folder")
-    cmd["reproduce"].add_argument("figure", choices=("fig3", "fig4", "fig5", "all", *STUDIES))
+    cmd["reproduce"].add_argument("figure", choices=(*FIGURES, "all", *STUDIES))
     cmd["reproduce"].add_argument("--quick", action="store_true", help="a few seeds, short runs (minutes)")
     _add_sweep_options(cmd["reproduce"])
     cmd["networks"].add_argument("folder", nargs="?", default="networks")

@@ -149,6 +149,30 @@ def test_sweep_writes_one_row_per_run_and_the_tables(tmp_path):
 
 
 @pytest.mark.sumo
+def test_a_sweep_takes_over_the_identical_runs_of_another_and_its_tables_equal_a_fresh_one(tmp_path):
+    """reproduce all: Fig. 4 at v_max 38 m/s is Fig. 3 at T_v 0 and 2.5 s; such runs are run once."""
+    first = load_sweep(_write(tmp_path, SMALL))
+    run_sweep(first, tmp_path / "first", jobs=2, progress=False)
+    second_text = SMALL.replace("t_v = [0.0, 2.5]", "t_v = [2.5]\nv_max = [33.0, 38.0]")
+    second = load_sweep(_write(tmp_path, second_text))
+    counts = run_sweep(second, tmp_path / "shared", jobs=2, progress=False, reuse=[tmp_path / "first"])
+    assert counts == {"runs": 4, "ran": 2, "kept": 2, "failed": 0}  # v_max 38 at T_v 2.5: both seeds taken over
+    fresh = run_sweep(second, tmp_path / "fresh", jobs=2, progress=False)
+    assert fresh["ran"] == 4
+    shared, alone = (
+        pd.read_parquet(tmp_path / name / RESULTS).drop(columns="wall_time_s") for name in ("shared", "fresh")
+    )
+    pd.testing.assert_frame_equal(shared, alone)  # the same rows, point and seed index included
+    taken = set(shared.loc[shared["v_max"] == 38.0, "run_id"])
+    assert all((tmp_path / "shared" / "runs" / rid / "result.json").is_file() for rid in taken)
+    # a failed or missing run in the other folder is run, not taken over
+    (tmp_path / "first" / ROWS / f"{sorted(taken)[0]}.json").write_text(json.dumps({"run_id": sorted(taken)[0],
+                                                                                   "status": "failed"}))  # fmt: skip
+    again = run_sweep(second, tmp_path / "third", jobs=2, progress=False, reuse=[tmp_path / "first"])
+    assert again == {"runs": 4, "ran": 3, "kept": 1, "failed": 0}
+
+
+@pytest.mark.sumo
 def test_a_killed_sweep_resumes_with_exactly_the_missing_runs(tmp_path):
     text = SMALL.replace("seeds = 2", "seeds = 3").replace("duration = 40.0", "duration = 150.0")
     path = _write(tmp_path, text)
