@@ -124,9 +124,11 @@ def adopt_done(runs: list[RunSpec], out: Path, others: list[Path], keep_files: b
             todo.append(run)
             continue
         other, row = found
-        folder = Path(other) / "runs" / run.run_id
-        if folder.is_dir() and not (out / "runs" / run.run_id).exists():
-            shutil.copytree(folder, out / "runs" / run.run_id)
+        folder, mine = Path(other) / "runs" / run.run_id, out / "runs" / run.run_id
+        if folder.is_dir():
+            if mine.exists():  # a failed run's folder, retried: replaced by the finished one
+                shutil.rmtree(mine)
+            shutil.copytree(folder, mine)
         write_row(out, make_row(_spec(run, out, keep_files), row))
     return todo
 
