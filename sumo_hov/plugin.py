@@ -20,6 +20,7 @@ controller one at a time per site.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 
@@ -84,6 +85,8 @@ def attach(
         raise SiteError(f"handback_distance: must be >= 0, got {handback_distance}")
     step = session.step_length()
     ratio = check_number(decision_interval, "decision_interval", positive=True) / step
+    if not math.isfinite(ratio):  # finite, but so large that it overflows in steps
+        raise SiteError(f"decision_interval: {decision_interval} s is too large for SUMO's step ({step} s)")
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise SiteError(f"decision_interval: {decision_interval} s must be a whole multiple of SUMO's step ({step} s)")
     if comms is not None and abs(comms.delay / step - round(comms.delay / step)) > 1e-9:

@@ -138,6 +138,13 @@ def test_attach_with_the_real_arguments_works(api):
     assert [s.site.name for s in ctrl.sites] == [spec.name for spec in corridors.site_specs(SPEC)]
 
 
+@pytest.mark.parametrize("interval", [1.797693134862316e307, 1e308])
+def test_a_decision_interval_that_overflows_in_steps_is_a_clean_error(api, interval):
+    """Found by the property above: a finite interval whose number of steps is infinite."""
+    with pytest.raises(SiteError, match="decision_interval: .* too large"):
+        attach(api, LANES["av_lanes"], corridors.site_specs(SPEC), av_types=("cav",), decision_interval=interval)
+
+
 net_texts = st.one_of(
     st.binary(max_size=300).map(lambda b: b.decode("latin-1")),
     st.sampled_from(
