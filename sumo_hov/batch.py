@@ -31,6 +31,7 @@ import json
 import os
 import shutil
 import socket
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -105,7 +106,7 @@ def pending(sweep: Sweep, out: Path, retry_failed: bool = False) -> tuple[list[R
     return todo, kept
 
 
-def adopt_done(runs: list[RunSpec], out: Path, others: list[Path], keep_files: bool) -> list[RunSpec]:
+def adopt_done(runs: list[RunSpec], out: Path, others: Sequence[Path], keep_files: bool) -> list[RunSpec]:
     """Take over the finished runs of other sweep folders that are the same runs (the same
     run id: the hash of the scenario's identity, seed included), so that a run two figures
     share is run once; returns the runs still to do. The adopted row is this sweep's row
@@ -219,7 +220,7 @@ def run_sweep(
     retry_failed: bool = False,
     csv: bool = False,
     progress: bool = True,
-    reuse: list[Path] = (),
+    reuse: Sequence[Path] = (),
 ) -> dict[str, Any]:
     """Run every missing run of ``sweep`` into ``out`` and write the tables; return counts.
     ``reuse``: other sweep folders whose finished runs are taken over where they are the
@@ -255,7 +256,7 @@ def _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress, re
     todo, kept = pending(sweep, out, retry_failed)
     if reuse:
         try:
-            left = adopt_done(todo, out, list(reuse), keep_files)
+            left = adopt_done(todo, out, reuse, keep_files)
         except OSError as err:
             raise OutputError(f"cannot take over the shared runs into {out}: {err.strerror or err}") from None
         kept, todo = kept + len(todo) - len(left), left
