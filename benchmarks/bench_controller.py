@@ -33,10 +33,10 @@ from pathlib import Path
 
 import sumolib
 
-from sumo_hov.config import Scenario, load_scenario
-from sumo_hov.demand import platoon_schedule, streams, write_routes
-from sumo_hov.network import NetworkSpec
-from sumo_hov.runner import ROUTES, prepare
+from sumo_hov.experiments.runner import ROUTES, prepare
+from sumo_hov.scenario.config import Scenario, load_scenario
+from sumo_hov.scenario.demand import platoon_schedule, streams, write_routes
+from sumo_hov.scenario.network import NetworkSpec
 
 CHILD = """
 import sys

@@ -3,7 +3,7 @@
     python benchmarks/bench_corridor.py [--ramps 1 4 16] [--duration 1200] [--repeat 3]
                                         [--ramp-veh-h 30] [--json FILE]
 
-For each K, a straight corridor of ``sumo_hov.corridors`` (2.5 km per ramp, AV platoons
+For each K, a straight corridor of ``sumo_hov.scenario.corridors`` (2.5 km per ramp, AV platoons
 end to end (Eqs. 17-18), ``--ramp-veh-h`` per ramp, 1,500 veh/h of general traffic) is built
 once; then, in ``--repeat`` interleaved rounds over every K:
   (a) plain ``sumo`` on the same files, every vehicle on SUMO's own models (the ramp vehicles
@@ -33,7 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sumo_hov import corridors
+from sumo_hov.scenario import corridors
 
 CHILD = r"""
 import json, sys, time, warnings

@@ -23,9 +23,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from sumo_hov import controller, runner, sim
-from sumo_hov.config import load_scenario
-from sumo_hov.control import acc_loop, site
+from sumo_hov.control import acc_loop, controller, site
+from sumo_hov.experiments import runner
+from sumo_hov.scenario.config import load_scenario
+from sumo_hov.sumo import session as sim
 
 PAPER = Path(__file__).resolve().parents[1] / "sumo_hov" / "scenarios" / "paper_lplat5_nplat6.toml"
 

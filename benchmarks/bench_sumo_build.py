@@ -27,10 +27,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from sumo_hov.config import Scenario
-from sumo_hov.demand import platoon_schedule, streams, write_routes
-from sumo_hov.network import NetworkSpec
-from sumo_hov.runner import ROUTES, prepare
+from sumo_hov.experiments.runner import ROUTES, prepare
+from sumo_hov.scenario.config import Scenario
+from sumo_hov.scenario.demand import platoon_schedule, streams, write_routes
+from sumo_hov.scenario.network import NetworkSpec
 
 CPP = r"""
 #include <libsumo/libsumo.h>

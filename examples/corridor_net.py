@@ -19,8 +19,9 @@ from pathlib import Path
 
 import sumolib
 
-from sumo_hov.config import Demand, ModelParams
-from sumo_hov.demand import insertion, platoon_schedule, streams
+from sumo_hov.model.params import ModelParams
+from sumo_hov.scenario.config import Demand
+from sumo_hov.scenario.demand import insertion, platoon_schedule, streams
 
 GENERAL = "passenger truck bus delivery"
 """Road classes of the general lanes (AVs excluded)."""

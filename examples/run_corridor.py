@@ -15,8 +15,8 @@ from pathlib import Path
 import corridor_net
 import libsumo
 
+from sumo_hov.analysis.trajectories import plugin_fcd_options, write_trajectories
 from sumo_hov.plugin import attach
-from sumo_hov.trajectories import plugin_fcd_options, write_trajectories
 
 
 def main() -> None:

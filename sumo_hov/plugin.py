@@ -24,11 +24,12 @@ import math
 import warnings
 from collections.abc import Sequence
 
-from sumo_hov.config import Comms, ModelParams
-from sumo_hov.controller import ControlError, HovController
-from sumo_hov.merge import open_lane_releases, predict_arrival
-from sumo_hov.sim import Session
-from sumo_hov.site import MergeSite, SiteError, SiteSpec, check_ids, check_number, resolve_sites
+from sumo_hov.control.controller import ControlError, HovController
+from sumo_hov.control.geometry import MergeSite, SiteError
+from sumo_hov.model.merge import open_lane_releases, predict_arrival
+from sumo_hov.model.params import Comms, ModelParams
+from sumo_hov.sumo.session import Session
+from sumo_hov.sumo.sites import SiteSpec, check_ids, check_number, resolve_sites
 
 __all__ = ["Comms", "ControlError", "SiteError", "SiteSpec", "SiteWarning", "MergeSite", "HovController", "attach"]
 
@@ -75,7 +76,7 @@ def attach(
     if params is not None and not isinstance(params, ModelParams):
         raise SiteError(f"params: expected a ModelParams, got {type(params).__name__}")
     if comms is not None and not isinstance(comms, Comms):
-        raise SiteError(f"comms: expected a sumo_hov.config.Comms, got {type(comms).__name__}")
+        raise SiteError(f"comms: expected a sumo_hov.model.params.Comms, got {type(comms).__name__}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SiteError(f"seed: expected a whole number >= 0, got {seed!r}"[:120])
     params = params or ModelParams()

@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 from helpers import SHORT
 
-from sumo_hov.config import Scenario
-from sumo_hov.runner import run_scenario
+from sumo_hov.experiments.runner import run_scenario
+from sumo_hov.scenario.config import Scenario
 
 
 def pytest_collection_modifyitems(items):

@@ -7,9 +7,9 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from sumo_hov.config import ModelParams
-from sumo_hov.merge import approach_demand, expected_entry_speed
-from sumo_hov.registry import keys
+from sumo_hov.analysis.registry import keys
+from sumo_hov.model.merge import approach_demand, expected_entry_speed
+from sumo_hov.model.params import ModelParams
 
 SHORT = 600.0  # [s] long enough for ~30 merges of the default scenario
 

@@ -9,5 +9,5 @@
 - :mod:`lineup`: the AV lane's line-up and each AV's state;
 - :mod:`acc_loop`: the ACC law for every AV whose update is not an exact no-op.
 
-:class:`sumo_hov.controller.HovController` runs them as the phases of a step.
+:class:`sumo_hov.control.controller.HovController` runs them as the phases of a step.
 """

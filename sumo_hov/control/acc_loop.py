@@ -13,10 +13,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sumo_hov.acc import held_demand_of, vehicle_step
-from sumo_hov.config import ModelParams
 from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.records import LaneStats, StepTiming
+from sumo_hov.model.acc import held_demand_of, vehicle_step
+from sumo_hov.model.params import ModelParams
 
 _TOL = 1e-9
 LEAVE_DRIFT = 3.0

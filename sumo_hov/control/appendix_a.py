@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
-from sumo_hov.config import ModelParams
-from sumo_hov.merge import appendix_a_release, appendix_a_trigger, appendix_a_watched
+from sumo_hov.model.merge import appendix_a_release, appendix_a_trigger, appendix_a_watched
+from sumo_hov.model.params import ModelParams
 
 
 @dataclass

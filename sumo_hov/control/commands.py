@@ -1,5 +1,5 @@
 """What the controller's parts ask SUMO to do, as data. Only the controller applies them,
-through :class:`sumo_hov.sim.Session`, in the order they were given."""
+through :class:`sumo_hov.sumo.session.Session`, in the order they were given."""
 
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ Command = SetSpeed | TakeControl | Resume | ChangeLane | Remove | AddVehicle | K
 
 
 def apply(session, commands: list[Command]) -> None:
-    """Carry out ``commands`` on a :class:`sumo_hov.sim.Session`, in order."""
+    """Carry out ``commands`` on a :class:`sumo_hov.sumo.session.Session`, in order."""
     for cmd in commands:
         match cmd:
             case SetSpeed(vid, speed):

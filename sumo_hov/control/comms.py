@@ -30,7 +30,7 @@ from collections import deque
 
 import numpy as np
 
-from sumo_hov.config import Comms
+from sumo_hov.model.params import Comms
 
 COMMS_STREAM = 0x636F6D6D  # "comm": the random stream of the channel, apart from the demand's
 _BLOCK = 256  # messages drawn at once per vehicle
@@ -137,7 +137,7 @@ class Channel:
 class PerceivedView:
     """The AV lane as the rules see it: the true line-up (who is ahead of whom, also relative
     to a point: :meth:`first_at_or_after`), and each vehicle's s, speed and acceleration state
-    as received (:class:`Channel`). Duck-types :class:`sumo_hov.sim.LaneView` (no vehicle is
+    as received (:class:`Channel`). Duck-types :class:`sumo_hov.control.lane_view.LaneView` (no vehicle is
     treated as settled); ``truth`` is the view of what SUMO reports (for safety records)."""
 
     __slots__ = ("ids", "index", "active_ids", "truth", "_truth", "_channel", "_t", "_state", "_seen")

@@ -13,8 +13,8 @@ from collections.abc import Callable
 import numpy as np
 
 from sumo_hov.control.commands import AddVehicle, Command, KeepLane, StopAt
+from sumo_hov.control.geometry import MergeSite
 from sumo_hov.control.records import Attempt, Phase, SiteStats
-from sumo_hov.site import MergeSite
 
 _TOL = 1e-9
 

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-from sumo_hov.acc import lag_factors, mid_lag_factor
+from sumo_hov.model.acc import lag_factors, mid_lag_factor
 
 
 class Phase(StrEnum):

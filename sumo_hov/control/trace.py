@@ -8,7 +8,7 @@ every override) and the rule that set a^d (:data:`RULES`). An AV whose update wa
 no-op (settled: at v_max with a = 0, docs/PERFORMANCE.md) has no row; its a is 0, its rule
 ``acc``, and it moves at v_max, so the FCD's samples give its x at every step exactly.
 
-The recorder is pure (no SUMO, no files); :mod:`sumo_hov.trajectories` writes it as Parquet.
+The recorder is pure (no SUMO, no files); :mod:`sumo_hov.analysis.trajectories` writes it as Parquet.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def window_lanes(av_lanes: Mapping[str, float], s0: float, hold_x: float, merge_
 
 
 def window_of(site, av_lanes: Mapping[str, float]) -> Window:
-    """The :class:`Window` of a :class:`sumo_hov.site.MergeSite`: from the start of the first
+    """The :class:`Window` of a :class:`sumo_hov.control.geometry.MergeSite`: from the start of the first
     AV-lane lane it needs to the end of the last one (:func:`window_lanes`)."""
     ordered = sorted(av_lanes.items(), key=lambda kv: kv[1])
     lanes = window_lanes(av_lanes, site.s0, site.hold_x, site.merge_length)

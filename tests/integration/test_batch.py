@@ -11,18 +11,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from sumo_hov.batch import (
-    RESULTS,
-    ROWS,
-    SUMMARY,
-    derive_seeds,
-    load_sweep,
-    run_sweep,
-    summarise,
-)
-from sumo_hov.config import ConfigError
-from sumo_hov.plots import plot_sweep_folder
-from sumo_hov.studies import ablation_table
+from sumo_hov.analysis.plots import plot_sweep_folder
+from sumo_hov.analysis.studies import ablation_table
+from sumo_hov.analysis.tables import RESULTS, ROWS, SUMMARY, summarise
+from sumo_hov.experiments.batch import run_sweep
+from sumo_hov.experiments.sweep import derive_seeds, load_sweep
+from sumo_hov.model.params import ConfigError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -203,7 +197,7 @@ def test_a_killed_sweep_resumes_with_exactly_the_missing_runs(tmp_path):
 def test_a_failing_run_is_recorded_and_the_rest_complete(tmp_path, monkeypatch):
     # corrupt one run's spec so that its worker raises
     sweep = load_sweep(_write(tmp_path, SMALL))
-    import sumo_hov.executors as executors
+    import sumo_hov.experiments.executors as executors
 
     real = executors.run_in_subprocess
 
@@ -246,7 +240,7 @@ def test_a_dask_local_cluster_sweep_equals_the_local_one(tmp_path):
 
 
 def test_the_summary_prints_as_a_markdown_table(tmp_path):
-    from sumo_hov.plots import summary_markdown
+    from sumo_hov.analysis.plots import summary_markdown
 
     frame = pd.DataFrame({"t_v": [0.0, 0.0, 2.5, 2.5], "t_ave_s": [0.1, 0.2, 0.01, 0.02], "status": ["done"] * 4})
     summarise(frame, ["t_v"]).to_parquet(tmp_path / SUMMARY)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from helpers import REQUIRED_KEYS
 
-from sumo_hov.cli import main
+from sumo_hov.cli.app import main
 
 
 @pytest.mark.parametrize(
@@ -55,7 +55,7 @@ def test_run_json_prints_one_object_with_the_required_keys(tmp_path):
         [
             sys.executable,
             "-m",
-            "sumo_hov.cli",
+            "sumo_hov.cli.app",
             "run",
             "--duration",
             "60",
@@ -88,7 +88,7 @@ def test_run_prints_a_readable_table(tmp_path, capsys):
 
 def test_version_and_every_command_has_its_own_help(capsys):
     from sumo_hov import __version__
-    from sumo_hov.cli import COMMANDS, main
+    from sumo_hov.cli.app import COMMANDS, main
 
     with pytest.raises(SystemExit) as exit_:
         main(["--version"])

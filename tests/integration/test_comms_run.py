@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from sumo_hov.config import Scenario
-from sumo_hov.runner import run_scenario
+from sumo_hov.experiments.runner import run_scenario
+from sumo_hov.scenario.config import Scenario
 
 pytestmark = pytest.mark.sumo
 

@@ -7,9 +7,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from sumo_hov import compare
-from sumo_hov.compare import METRICS, Comparison, run_comparison
-from sumo_hov.config import Scenario
+from sumo_hov.experiments import compare
+from sumo_hov.experiments.compare import METRICS, Comparison, run_comparison
+from sumo_hov.scenario.config import Scenario
 
 CASES = ["sumo_krauss", "sumo_acc", "hov_tv0", "hov_tv2.5"]
 
@@ -99,7 +99,7 @@ def test_a_restarted_comparison_runs_nothing_and_gives_the_same_table(compared, 
     def refuse(jobs):
         raise AssertionError("a finished comparison ran again")
 
-    monkeypatch.setattr("sumo_hov.executors.local_executor", refuse)
+    monkeypatch.setattr("sumo_hov.experiments.executors.local_executor", refuse)
     again, _, _ = run_comparison(comparison, out, jobs=1, progress=False)
     pd.testing.assert_frame_equal(again, table)
 
@@ -110,10 +110,10 @@ def test_observer_counts_the_mainline_as_inserted_under_the_controller():
 
 
 def test_the_command_line_reuses_the_finished_runs_and_prints_the_table(compared, capsys, monkeypatch):
-    from sumo_hov.cli import main
+    from sumo_hov.cli.app import main
 
     out = compared[1]
-    monkeypatch.setattr("sumo_hov.executors.local_executor", lambda jobs: pytest.fail("ran again"))
+    monkeypatch.setattr("sumo_hov.experiments.executors.local_executor", lambda jobs: pytest.fail("ran again"))
     argv = ["compare", "--seeds", "2", "--duration", "150", "--tv-grid", "2.5", "--sumo", "sumo_krauss,sumo_acc",
             "--keep-runs", "--out", str(out)]  # fmt: skip
     assert main(argv) == 0

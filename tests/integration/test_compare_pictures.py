@@ -9,11 +9,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sumo_hov import compare, pictures, trajectories
-from sumo_hov.config import Scenario
+from sumo_hov.analysis import pictures, trajectories
+from sumo_hov.experiments import compare
+from sumo_hov.experiments.runner import run_scenario
 from sumo_hov.files import RunFolder
-from sumo_hov.network import NetworkSpec, merge_site
-from sumo_hov.runner import run_scenario
+from sumo_hov.scenario.config import Scenario
+from sumo_hov.scenario.network import NetworkSpec, merge_site
 
 BASE = Scenario().with_values({"duration": 150.0})
 
@@ -140,7 +141,7 @@ def test_the_sumo_time_space_diagram_runs_forward_and_marks_every_merge(sumo_dra
 def test_show_refuses_a_sumo_case_without_its_fcd_with_exit_2_and_one_line(kept, tmp_path, capsys):
     import shutil
 
-    from sumo_hov.cli import main
+    from sumo_hov.cli.app import main
 
     spec, _ = kept["sumo_krauss"]
     bare = tmp_path / "bare"

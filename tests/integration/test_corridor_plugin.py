@@ -1,4 +1,4 @@
-"""The plugin on purpose-built corridors (sumo_hov.corridors): what a corridor study meets in
+"""The plugin on purpose-built corridors (sumo_hov.scenario.corridors): what a corridor study meets in
 its first week — an empty or sparse AV lane, a saturated ramp, a slow junction lane on the
 ramp, AVs that leave the AV lane for an exit and join it from a direct-access ramp or a
 general lane, teleports, and vTypes missing from the lists (issue #12)."""
@@ -7,10 +7,10 @@ import contextlib
 
 import pytest
 
-from sumo_hov import corridors
-from sumo_hov.corridors import CorridorSpec
-from sumo_hov.merge import predict_arrival
+from sumo_hov.model.merge import predict_arrival
 from sumo_hov.plugin import ControlError, SiteError, SiteWarning, attach
+from sumo_hov.scenario import corridors
+from sumo_hov.scenario.corridors import CorridorSpec
 
 pytestmark = pytest.mark.sumo
 

@@ -1,12 +1,12 @@
-"""The generated test corridors (sumo_hov.corridors): IDs, permissions, junction speeds, sites."""
+"""The generated test corridors (sumo_hov.scenario.corridors): IDs, permissions, junction speeds, sites."""
 
 import contextlib
 
 import pytest
 
-from sumo_hov import corridors
-from sumo_hov.corridors import CorridorSpec
-from sumo_hov.site import resolve_sites
+from sumo_hov.scenario import corridors
+from sumo_hov.scenario.corridors import CorridorSpec
+from sumo_hov.sumo.sites import resolve_sites
 
 pytestmark = pytest.mark.sumo
 

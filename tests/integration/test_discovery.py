@@ -1,7 +1,7 @@
-"""Merge sites found from the network (sumo_hov.discovery) against the hand-written ones.
+"""Merge sites found from the network (sumo_hov.sumo.discovery) against the hand-written ones.
 
 The corridor of examples/corridor_net.py is built with netconvert; the discovered specs and
-the hand-written ones of corridor_net.sites() are resolved by sumo_hov.site.resolve_sites on
+the hand-written ones of corridor_net.sites() are resolved by sumo_hov.sumo.sites.resolve_sites on
 a running libsumo (the network alone, no demand) and compared.
 """
 
@@ -17,9 +17,10 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import corridor_net  # noqa: E402
 
-from sumo_hov.cli import main  # noqa: E402
-from sumo_hov.discovery import SumolibQueries, describe, find_sites, spec_to_dict  # noqa: E402
-from sumo_hov.site import SiteError, SiteSpec, resolve_sites  # noqa: E402
+from sumo_hov.cli.app import main  # noqa: E402
+from sumo_hov.control.geometry import SiteError  # noqa: E402
+from sumo_hov.sumo.discovery import SumolibQueries, describe, find_sites, spec_to_dict  # noqa: E402
+from sumo_hov.sumo.sites import SiteSpec, resolve_sites  # noqa: E402
 
 pytestmark = pytest.mark.sumo
 NAMES = {"west": "onramp_west", "east": "onramp_east"}

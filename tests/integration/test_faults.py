@@ -16,8 +16,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from sumo_hov.batch import RESULTS, ROWS, load_sweep, run_sweep
-from sumo_hov.executors import TMP_DIR
+from sumo_hov.analysis.tables import RESULTS, ROWS
+from sumo_hov.experiments.batch import run_sweep
+from sumo_hov.experiments.executors import TMP_DIR
+from sumo_hov.experiments.sweep import load_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -199,7 +201,7 @@ def test_a_cut_sumo_output_fails_the_run_instead_of_giving_metrics_of_part_of_it
     """SUMO's outputs cut by a full disk are never read as a shorter run: the XML is unclosed."""
     import xml.etree.ElementTree as ET
 
-    from sumo_hov.metrics import count_collisions, read_trips
+    from sumo_hov.sumo.outputs import count_collisions, read_trips
 
     whole = '<tripinfos>\n  <tripinfo id="main.0" timeLoss="1.0" duration="60" routeLength="1900" departDelay="0"/>\n'
     (tmp_path / "trips.xml").write_text(whole + "</tripinfos>\n")
@@ -214,9 +216,9 @@ def test_a_cut_sumo_output_fails_the_run_instead_of_giving_metrics_of_part_of_it
 
 
 def test_a_run_lock_waits_for_a_live_holder_takes_over_a_dead_one_and_times_out(tmp_path):
-    """Two copies of a run never write one folder (sumo_hov.worker.RunLock)."""
-    from sumo_hov.executors import run_lock_path
-    from sumo_hov.worker import RunLock
+    """Two copies of a run never write one folder (sumo_hov.experiments.worker.RunLock)."""
+    from sumo_hov.experiments.executors import run_lock_path
+    from sumo_hov.experiments.worker import RunLock
 
     out = tmp_path / "runs" / "abc"
     lock = run_lock_path(out)
@@ -228,9 +230,9 @@ def test_a_run_lock_waits_for_a_live_holder_takes_over_a_dead_one_and_times_out(
         assert lock.read_text() == f"{host}:{os.getpid()}"
     assert not lock.exists()
     # a live holder: waited for, then a clean error
-    from sumo_hov.executors import is_worker
+    from sumo_hov.experiments.executors import is_worker
 
-    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)", "sumo_hov.worker"])
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)", "sumo_hov.experiments.worker"])
     try:
         deadline = time.time() + 10
         while not is_worker(holder.pid) and time.time() < deadline:  # exec'd
@@ -265,10 +267,10 @@ def test_a_run_lock_waits_for_a_live_holder_takes_over_a_dead_one_and_times_out(
 
 
 def test_a_worker_whose_parent_is_gone_stops_itself(tmp_path):
-    """The watch of sumo_hov.worker: an orphaned worker exits within WATCH_S."""
+    """The watch of sumo_hov.experiments.worker: an orphaned worker exits within WATCH_S."""
     code = (
         "import os, sys, time\n"
-        "from sumo_hov.worker import watch_parent\n"
+        "from sumo_hov.experiments.worker import watch_parent\n"
         "child = os.fork()\n"
         "if child == 0:\n"
         "    watch_parent(os.getppid(), period=0.05)\n"

@@ -15,10 +15,11 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from sumo_hov import cli, corridors
-from sumo_hov.config import ConfigError, ModelParams
-from sumo_hov.corridors import CorridorSpec
+from sumo_hov.cli import app as cli
+from sumo_hov.model.params import ConfigError, ModelParams
 from sumo_hov.plugin import SiteError, SiteSpec, attach
+from sumo_hov.scenario import corridors
+from sumo_hov.scenario.corridors import CorridorSpec
 
 pytestmark = pytest.mark.sumo
 

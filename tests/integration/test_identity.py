@@ -28,12 +28,14 @@ def _digest(data) -> str:
 
 def sweep_rows_digest(out: Path) -> str:
     """The rows of Fig. 3's grid (9 values of T_v), 1 seed x 300 s, without timing columns."""
-    from sumo_hov.batch import load_rows, load_sweep, run_sweep
+    from sumo_hov.analysis.tables import load_rows
+    from sumo_hov.experiments.batch import run_sweep
+    from sumo_hov.experiments.sweep import load_sweep
 
     sweep = load_sweep(ROOT / "scenarios" / "fig3.toml").with_quick()
     sweep = sweep.__class__(**{**sweep.__dict__, "seeds": 1, "fixed": {**sweep.fixed, "duration": 300.0}})
     run_sweep(sweep, out, jobs=2, progress=False)
-    from sumo_hov.config import neutral_defaults
+    from sumo_hov.scenario.config import neutral_defaults
 
     rows = load_rows(out).drop(columns=[c for c in VOLATILE if c in load_rows(out)]).sort_values("run_id")
     # a key added later that changes nothing at its default is not part of the identity
@@ -66,7 +68,7 @@ def corridor_events_digest(out: Path) -> str:
 
 
 def fingerprint(tmp: Path) -> dict:
-    from sumo_hov.sim import sumo_version
+    from sumo_hov.sumo.session import sumo_version
 
     return {
         "sumo_version": sumo_version(),

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from sumo_hov.config import Geometry
-from sumo_hov.network import AV_CLASS, NET_FILE, PLAIN_FILES, SHIPPED, NetworkSpec, build_network, regenerate
+from sumo_hov.scenario.config import Geometry
+from sumo_hov.scenario.ids import AV_CLASS
+from sumo_hov.scenario.network import NET_FILE, PLAIN_FILES, SHIPPED, NetworkSpec, build_network, regenerate
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -6,7 +6,7 @@ import json
 import pandas as pd
 import pytest
 
-from sumo_hov.cli import main
+from sumo_hov.cli.app import main
 
 pytestmark = pytest.mark.sumo
 

@@ -6,9 +6,9 @@ from pathlib import Path
 import pytest
 from helpers import golden, regenerate
 
-from sumo_hov.config import Scenario
-from sumo_hov.network import merge_site
-from sumo_hov.runner import EVENTS, collect_metrics, prepare, run_scenario, simulate
+from sumo_hov.experiments.runner import EVENTS, collect_metrics, prepare, run_scenario, simulate
+from sumo_hov.scenario.config import Scenario
+from sumo_hov.scenario.network import merge_site
 
 pytestmark = pytest.mark.sumo
 
@@ -65,7 +65,7 @@ def test_sumo_drives_exactly_the_commanded_speed_under_speed_mode_0(tmp_path):
     """What skipping settled AVs relies on: with speed mode 0, SUMO drives the commanded
     speed bit for bit until the next command, even above the lane's speed limit and the
     vehicle's own maxSpeed (a user's corridor may have either below v_max)."""
-    from sumo_hov.sim import Session
+    from sumo_hov.sumo.session import Session
 
     s = Scenario().with_values({"duration": 60.0})
     spec, cfg = prepare(s, tmp_path)

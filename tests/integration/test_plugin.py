@@ -10,8 +10,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import corridor_net  # noqa: E402
 
-from sumo_hov.config import ModelParams  # noqa: E402
-from sumo_hov.merge import min_merge_spacing  # noqa: E402
+from sumo_hov.model.merge import min_merge_spacing  # noqa: E402
+from sumo_hov.model.params import ModelParams  # noqa: E402
 from sumo_hov.plugin import SiteError, SiteSpec, attach  # noqa: E402
 
 pytestmark = pytest.mark.sumo
@@ -156,7 +156,7 @@ def test_skipping_settled_vehicles_is_exact_on_a_corridor_with_two_ramps_and_jun
     the same events and sums as skipping the settled ones (whose line-up is then followed by
     lane counts). Started one lane downstream, the AV lane is entered by vehicles from a
     lane outside it, which the controller must notice."""
-    from sumo_hov.controller import HovController
+    from sumo_hov.control.controller import HovController
 
     av_lanes = corridor_net.lane_ids("left")["av_lanes"][first:]
     results = []

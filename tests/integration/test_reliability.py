@@ -4,9 +4,10 @@ from pathlib import Path
 
 import pytest
 
-from sumo_hov import network
-from sumo_hov.cli import main
-from sumo_hov.runner import INCOMPLETE, RESULT, IncompleteRunError, load_result
+from sumo_hov.cli.app import main
+from sumo_hov.experiments.runner import INCOMPLETE, RESULT, load_result
+from sumo_hov.files import IncompleteRunError
+from sumo_hov.scenario import network
 
 SCENARIO_CASES = {
     "string_for_float": ('t_v = "fast"', "model.t_v"),
@@ -126,7 +127,7 @@ def test_a_missing_netconvert_names_the_network_stage_and_marks_the_run_incomple
 
 @pytest.mark.sumo
 def test_a_sumo_exception_mid_run_names_the_step_and_marks_the_run_incomplete(quiet_dir, capsys, monkeypatch):
-    from sumo_hov import sim
+    from sumo_hov.sumo import session as sim
 
     real_step, calls = sim.Session.step, []
 
@@ -157,7 +158,7 @@ def test_a_finished_run_is_complete_and_strict_passes(quiet_dir, capsys):
 def test_strict_turns_a_counted_invariant_violation_into_exit_code_3(quiet_dir, capsys, monkeypatch):
     """The plumbing from the count to the exit code; the counting itself is
     tests/unit/test_invariants.py."""
-    from sumo_hov import runner
+    from sumo_hov.experiments import runner
 
     real = runner.invariants
 

@@ -10,11 +10,12 @@ import pytest
 import sumolib
 from helpers import REQUIRED_KEYS, SHORT, comparable
 
-from sumo_hov.config import Scenario, load_scenario
-from sumo_hov.demand import MAIN_PREFIX, expected_flow, platoon_schedule, streams
-from sumo_hov.merge import min_merge_spacing
-from sumo_hov.metrics import read_trips
-from sumo_hov.runner import CONFIG, EVENTS, RESULT, TRIPINFO, prepare, run_scenario
+from sumo_hov.experiments.runner import CONFIG, EVENTS, RESULT, TRIPINFO, prepare, run_scenario
+from sumo_hov.model.merge import min_merge_spacing
+from sumo_hov.scenario.config import Scenario, load_scenario
+from sumo_hov.scenario.demand import expected_flow, platoon_schedule, streams
+from sumo_hov.scenario.ids import MAIN_PREFIX
+from sumo_hov.sumo.outputs import read_trips
 
 pytestmark = pytest.mark.sumo
 
@@ -190,9 +191,9 @@ def test_in_sumo_the_first_ramp_vehicle_reaches_x0_as_the_exact_approach_says(tm
     speed of the exact solution of Eq. (12) with the lag, from its release (1e-3 s, 1e-3 m/s)."""
     from helpers import approach_reference, crossing
 
-    from sumo_hov.controller import HovController
-    from sumo_hov.network import merge_site
-    from sumo_hov.sim import Session
+    from sumo_hov.control.controller import HovController
+    from sumo_hov.scenario.network import merge_site
+    from sumo_hov.sumo.session import Session
 
     scenario = Scenario().with_values({"duration": 120.0, "step_length": step})
     spec, cfg = prepare(scenario, tmp_path)
@@ -223,9 +224,9 @@ def test_the_next_ramp_vehicle_stands_at_x_g_when_its_predecessor_merges(tmp_pat
     """Unlimited queue: with refill at the gate the next head is there one step after the
     merge was ordered, i.e. at the step its predecessor is on the AV lane; with the old
     rule (placed once the merge is seen, at the next decision tick) one tick later."""
-    from sumo_hov.controller import HovController
-    from sumo_hov.network import merge_site
-    from sumo_hov.sim import Session
+    from sumo_hov.control.controller import HovController
+    from sumo_hov.scenario.network import merge_site
+    from sumo_hov.sumo.session import Session
 
     scenario = Scenario().with_values({"duration": 200.0, "step_length": step})
     spec, cfg = prepare(scenario, tmp_path)
@@ -254,9 +255,9 @@ def test_mainline_positions_at_a_given_time_do_not_depend_on_the_step_length(tmp
     """SUMO's positions of the same seed's vehicles under the controller at the same time, at
     0.1 and 0.025 s steps, before any merge (a one-step insertion lag once shifted the whole
     stream by v_max x step)."""
-    from sumo_hov.controller import HovController
-    from sumo_hov.network import merge_site
-    from sumo_hov.sim import Session
+    from sumo_hov.control.controller import HovController
+    from sumo_hov.scenario.network import merge_site
+    from sumo_hov.sumo.session import Session
 
     seen, t_end = {}, 10.5  # the first ramp vehicle, released onto the empty lane at 0.2 s, merges at 10.7 s
     for step in (0.1, 0.025):

@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from sumo_hov.batch import SweepLock
-from sumo_hov.cli import main
-from sumo_hov.config import ConfigError
-from sumo_hov.executors import TMP_DIR, worker_command
-from sumo_hov.sweep import load_sweep
+from sumo_hov.cli.app import main
+from sumo_hov.experiments.batch import SweepLock
+from sumo_hov.experiments.executors import TMP_DIR, worker_command
+from sumo_hov.experiments.sweep import load_sweep
+from sumo_hov.model.params import ConfigError
 
 GRID = "[grid]\nt_v = [1.0, 2.0]\n[set]\nduration = 20.0\n"
 
@@ -233,12 +233,12 @@ def test_a_restart_stops_the_workers_a_killed_sweep_left_running_and_only_those(
     a process that merely reuses a recorded PID is not (review)."""
     import time
 
-    from sumo_hov.executors import stop_orphans
+    from sumo_hov.experiments.executors import stop_orphans
 
     tmp = tmp_path / TMP_DIR
     tmp.mkdir()
     sleep = "import time; time.sleep(60)"
-    orphan = subprocess.Popen([sys.executable, "-c", sleep, "sumo_hov.worker"], start_new_session=True)
+    orphan = subprocess.Popen([sys.executable, "-c", sleep, "sumo_hov.experiments.worker"], start_new_session=True)
     other = subprocess.Popen([sys.executable, "-c", sleep], start_new_session=True)
     try:
         (tmp / "a.json.pid").write_text(str(orphan.pid))
@@ -258,6 +258,6 @@ def test_a_restart_stops_the_workers_a_killed_sweep_left_running_and_only_those(
     "address", ["tcp://127.0.0.1:8786", "127.0.0.1:8786", "tls://sched.example:8786", "inproc://10.0.0.1/4242/1"]
 )
 def test_every_address_form_dask_accepts_passes_the_check(address):
-    from sumo_hov.batch import check_dask_address
+    from sumo_hov.experiments.batch import check_dask_address
 
     check_dask_address(address)  # raises ConfigError if refused

@@ -11,12 +11,13 @@ import pandas as pd
 import pytest
 from helpers import comparable
 
-from sumo_hov import corridors, pictures, trajectories
-from sumo_hov.cli import main
-from sumo_hov.config import Scenario
+from sumo_hov.analysis import pictures, trajectories
+from sumo_hov.cli.app import main
 from sumo_hov.control.trace import RULES
+from sumo_hov.experiments.runner import run_scenario
 from sumo_hov.files import RunFolder
-from sumo_hov.runner import run_scenario
+from sumo_hov.scenario import corridors
+from sumo_hov.scenario.config import Scenario
 
 SCENARIO = Scenario().with_values({"duration": 300.0, "seed": 4, "t_v": 0.0})
 """Short, with merges that disturb b (T_v = 0 merges into small gaps)."""

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sumo_hov.acc import (
+from sumo_hov.model.acc import (
     acc_demand,
     appendix_a_constants,
     appendix_a_max_decel,
@@ -18,7 +18,7 @@ from sumo_hov.acc import (
     mid_lag_factor,
     vehicle_step,
 )
-from sumo_hov.config import ModelParams
+from sumo_hov.model.params import ModelParams
 
 P = ModelParams()
 
@@ -231,7 +231,7 @@ def test_the_lanes_sums_of_eqs_6_7_add_as_numpys_reduction_does():
 
 def test_the_held_demand_with_folded_constants_is_bit_identical():
     """acc.held_demand_of (the ACC loop's form) gives held_demand's value, bit for bit."""
-    from sumo_hov.acc import held_demand_of
+    from sumo_hov.model.acc import held_demand_of
 
     rng = np.random.default_rng(1)
     for dt, tau in ((0.1, 0.5), (0.05, 0.5), (0.2, 0.0)):

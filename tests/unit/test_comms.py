@@ -6,8 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from sumo_hov.config import Comms, ConfigError, Scenario
 from sumo_hov.control.comms import Channel
+from sumo_hov.model.params import Comms, ConfigError
+from sumo_hov.scenario.config import Scenario
 
 DT = 0.1
 
@@ -90,7 +91,7 @@ def test_ideal_settings_are_ideal_and_a_delay_must_be_a_whole_number_of_steps():
 
 def test_neutral_keys_at_their_defaults_leave_a_runs_identity_unchanged():
     """Rows recorded before the comms keys existed keep their run ids."""
-    from sumo_hov.sweep import run_id
+    from sumo_hov.experiments.sweep import run_id
 
     base = Scenario()
     assert "comms" not in base.identity()

@@ -8,12 +8,13 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from sumo_hov.baseline import METHODS, ramp_routes_xml
-from sumo_hov.compare import Comparison, best_tv, markdown, parse_list, ramp_delays, summary_table
-from sumo_hov.config import ConfigError, Scenario
-from sumo_hov.demand import platoon_schedule, ramp_arrivals, routes_xml, streams
-from sumo_hov.network import NetworkSpec
-from sumo_hov.observe import LaneAccounting
+from sumo_hov.analysis.observe import LaneAccounting
+from sumo_hov.experiments.baseline import METHODS, ramp_routes_xml
+from sumo_hov.experiments.compare import Comparison, best_tv, markdown, parse_list, ramp_delays, summary_table
+from sumo_hov.model.params import ConfigError
+from sumo_hov.scenario.config import Scenario
+from sumo_hov.scenario.demand import platoon_schedule, ramp_arrivals, routes_xml, streams
+from sumo_hov.scenario.network import NetworkSpec
 
 DT = 0.1
 ACCEL = frozenset({"merge_3"})
@@ -118,7 +119,7 @@ def _results() -> pd.DataFrame:
         for seed, noise in zip((11, 12, 13), (0.0, 1.0, 2.5), strict=True):
             row = {"case": case, "kind": kind, "method": kind == "sumo" and case or "", "t_v": t_v,
                    "role": "evaluation", "seed": seed, "status": "done"}  # fmt: skip
-            from sumo_hov.compare import METRICS
+            from sumo_hov.experiments.compare import METRICS
 
             row.update({key: base + noise for key, _, _ in METRICS})
             rows.append(row)
@@ -126,7 +127,7 @@ def _results() -> pd.DataFrame:
 
 
 def test_the_table_has_every_case_and_metric_with_intervals_and_paired_differences():
-    from sumo_hov.compare import METRICS
+    from sumo_hov.experiments.compare import METRICS
 
     table = summary_table(_results(), "hov_tv2.5")
     assert len(table) == 3 * len(METRICS)
@@ -211,7 +212,7 @@ def test_lists_from_the_command_line_are_parsed_or_refused():
     ],
 )
 def test_compare_on_bad_input_exits_2_with_one_line_and_writes_nothing(argv, tmp_path, capsys, monkeypatch):
-    from sumo_hov.cli import main
+    from sumo_hov.cli.app import main
 
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "out"
@@ -236,7 +237,7 @@ class _FakeSession:
 
 
 def test_an_unlimited_ramp_keeps_exactly_one_vehicle_waiting_at_rest_at_x_g():
-    from sumo_hov.baseline import UnlimitedRamp
+    from sumo_hov.experiments.baseline import UnlimitedRamp
 
     session = _FakeSession()
     feed = UnlimitedRamp(session, 50.0)
@@ -270,8 +271,8 @@ def test_a_mainline_av_moved_onto_the_acceleration_lane_neither_merges_nor_fails
 
 
 def test_a_cases_run_id_ignores_neutral_keys_at_their_defaults():
-    from sumo_hov.compare import Case, case_run_id
-    from sumo_hov.config import Scenario
+    from sumo_hov.experiments.compare import Case, case_run_id
+    from sumo_hov.scenario.config import Scenario
 
     base = Scenario()
     case = Case("sumo_krauss", "sumo", "sumo_krauss")

@@ -6,11 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from sumo_hov.config import (
+from sumo_hov.model.params import ConfigError, ModelParams
+from sumo_hov.scenario.config import (
     SECTIONS,
-    ConfigError,
     Geometry,
-    ModelParams,
     RunSettings,
     Scenario,
     key_docs,
@@ -43,7 +42,7 @@ def _is_sweep(path: Path) -> bool:
 
 @pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.name)
 def test_every_shipped_scenario_and_sweep_file_loads_with_every_run_valid(path):
-    from sumo_hov.batch import load_sweep
+    from sumo_hov.experiments.sweep import load_sweep
 
     if _is_sweep(path):
         sweep = load_sweep(path)
@@ -178,14 +177,18 @@ def test_key_documentation_is_complete_and_current():
 
 
 def test_the_readme_metrics_table_is_the_registrys():
-    from sumo_hov.registry import markdown_table
+    from sumo_hov.analysis.registry import markdown_table
 
-    assert markdown_table() in (ROOT / "README.md").read_text(), "copy sumo_hov.registry.markdown_table() into README"
+    assert markdown_table() in (ROOT / "README.md").read_text(), (
+        "copy sumo_hov.analysis.registry.markdown_table() into README"
+    )
 
 
 def test_the_cli_table_the_sweep_columns_and_the_report_come_from_the_registry():
-    from sumo_hov import batch, cli, plots
-    from sumo_hov.registry import METRICS, keys
+    from sumo_hov.analysis import plots
+    from sumo_hov.analysis.registry import METRICS, keys
+    from sumo_hov.cli import app as cli
+    from sumo_hov.experiments import batch
 
     assert [row[0] for row in cli.TABLE] == [m.key for m in METRICS if m.cli]
     assert keys("sweep") == batch.METRICS and "t_ave_s" in batch.METRICS and "wall_time_s" not in batch.METRICS

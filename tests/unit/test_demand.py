@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from sumo_hov.config import Demand, ModelParams
-from sumo_hov.demand import (
+from sumo_hov.model.params import ModelParams
+from sumo_hov.scenario.config import Demand
+from sumo_hov.scenario.demand import (
     expected_flow,
     insertion,
     mean_n_gap,

@@ -16,7 +16,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sumo_hov import cli
+from sumo_hov.cli import app as cli
 
 KEYS = ["t_v", "v_max", "alpha", "h", "k", "tau", "d_max", "a_max", "l_plat", "n_plat", "duration", "seed",
         "step_length", "merge_length", "hold_x", "ramp_veh_per_h", "backend", "refill", "speed"]  # fmt: skip
@@ -68,11 +68,11 @@ raw_files = st.one_of(toml_documents(), st.binary(max_size=200).map(lambda b: b.
 
 
 def _run(argv, monkeypatch, capsys, tmp_path: Path) -> tuple[int, str]:
-    import sumo_hov.batch
-    import sumo_hov.runner
+    import sumo_hov.experiments.batch
+    import sumo_hov.experiments.runner
 
-    monkeypatch.setattr(sumo_hov.runner, "run_scenario", _stub_run)
-    monkeypatch.setattr(sumo_hov.batch, "run_sweep", _stub_sweep)
+    monkeypatch.setattr(sumo_hov.experiments.runner, "run_scenario", _stub_run)
+    monkeypatch.setattr(sumo_hov.experiments.batch, "run_sweep", _stub_sweep)
     monkeypatch.chdir(tmp_path)
     try:
         code = cli.main(argv)
@@ -164,13 +164,13 @@ WORDS = ["run", "sweep", "plot", "report", "reproduce", "keys", "networks", "sit
 def test_any_command_line_exits_0_1_or_2_and_never_raises(argv, tmp_path, monkeypatch, capsys):
     """Random command lines over every command: a usage error is exit 2; nothing raises.
     (The stubs stand in for SUMO runs, sweeps and network builds.)"""
-    import sumo_hov.network
+    import sumo_hov.scenario.network
 
     folder = Path(tempfile.mkdtemp(dir=tmp_path))
     (folder / "s.toml").write_text("[grid]\nt_v = [1.0]\n")
     monkeypatch.setattr(cli, "_sweep_and_plot", lambda sweep, out, args: 0)
     monkeypatch.setattr(cli, "format_table", lambda result: "")
-    monkeypatch.setattr(sumo_hov.network, "build_network", lambda spec, out: out / "hov.net.xml")
+    monkeypatch.setattr(sumo_hov.scenario.network, "build_network", lambda spec, out: out / "hov.net.xml")
     code, err = _run(argv, monkeypatch, capsys, folder)
     assert code in (0, 1, 2), err
     assert "Traceback" not in err

@@ -2,10 +2,10 @@
 
 from types import SimpleNamespace
 
-from sumo_hov.config import Scenario
 from sumo_hov.control.records import LaneStats
-from sumo_hov.merge import min_merge_spacing
-from sumo_hov.runner import invariants
+from sumo_hov.experiments.runner import invariants
+from sumo_hov.model.merge import min_merge_spacing
+from sumo_hov.scenario.config import Scenario
 
 S = Scenario()
 WIDE = min_merge_spacing(S.model)

@@ -1,4 +1,4 @@
-"""The site state machine (sumo_hov.control.site) against a fake lane view: no SUMO.
+"""The site state machine (sumo_hov.control.site_logic) against a fake lane view: no SUMO.
 
 Each test builds an AV-lane line-up and a ramp vehicle by hand and checks what one
 decision tick decides and which commands it returns: release timing, the gate, each
@@ -11,12 +11,12 @@ from bisect import bisect_left
 
 import pytest
 
-from sumo_hov.config import ModelParams
 from sumo_hov.control.commands import AddVehicle, ChangeLane, Remove, SetSpeed
+from sumo_hov.control.geometry import MergeSite
 from sumo_hov.control.records import Phase, StepTiming
-from sumo_hov.control.site import SiteLogic
-from sumo_hov.merge import hold_time, min_merge_spacing
-from sumo_hov.site import MergeSite
+from sumo_hov.control.site_logic import SiteLogic
+from sumo_hov.model.merge import hold_time, min_merge_spacing
+from sumo_hov.model.params import ModelParams
 
 P = ModelParams()
 S0 = 1000.0  # s of the merge region's start
@@ -38,7 +38,7 @@ HOLD_POS = X_G + 200.0  # lane position of x_g on ramp_0
 
 
 class FakeView:
-    """The AV lane as :class:`sumo_hov.sim.LaneView` presents it: vehicles in increasing s."""
+    """The AV lane as :class:`sumo_hov.control.lane_view.LaneView` presents it: vehicles in increasing s."""
 
     def __init__(self, vehicles: list[tuple[str, float, float]]):
         self.ids = tuple(vid for vid, _, _ in vehicles)
@@ -233,7 +233,7 @@ def test_appendix_a_readings_decide_which_merges_are_watched(mode, watched):
 
 
 def test_the_approach_command_follows_eq_12_exactly_from_rest():
-    from sumo_hov.merge import approach_flow, expected_entry_speed
+    from sumo_hov.model.merge import approach_flow, expected_entry_speed
 
     logic, reader, _ = make_logic()
     waiting_head(logic, reader)
@@ -281,7 +281,7 @@ def test_an_av_is_handed_back_only_where_its_route_leaves_the_av_lane_by_a_lane_
     only from another lane of the edge must leave before the end of that edge (found in review)."""
     from types import SimpleNamespace
 
-    from sumo_hov.controller import _AvPath
+    from sumo_hov.control.controller import _AvPath
 
     links = {"a_1": [("b_1",), ("hovexit_0",)], "b_1": [("c_0",)]}
     api = SimpleNamespace(lane=SimpleNamespace(getLength=lambda lane: 500.0, getLinks=lambda lane: links[lane]))

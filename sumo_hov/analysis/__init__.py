@@ -1,0 +1,1 @@
+"""Metrics, statistics, events, trajectories, plots and pictures."""

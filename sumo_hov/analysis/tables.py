@@ -1,0 +1,75 @@
+"""A sweep's tables: one row file per run, results (one row per run) and summary (mean, sd and
+95% confidence half-width per point), written atomically."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from sumo_hov.analysis.registry import keys
+from sumo_hov.files import atomic_write, write_text_atomic
+
+ROWS = "rows"
+RESULTS = "results.parquet"
+SUMMARY = "summary.parquet"
+METRICS = keys("sweep")
+"""Metrics kept as columns of the results table."""
+
+
+def write_row(out: Path, row: dict[str, Any]) -> None:
+    """One run's row file ``rows/<run_id>.json`` (NaN and inf as null), atomically."""
+    folder = out / ROWS
+    folder.mkdir(parents=True, exist_ok=True)
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+    write_text_atomic(folder / f"{row['run_id']}.json", json.dumps(clean, allow_nan=False) + "\n")
+
+
+def load_rows(out: Path):
+    import pandas as pd
+
+    rows = [json.loads(p.read_text(encoding="utf-8")) for p in sorted((Path(out) / ROWS).glob("*.json"))]
+    return pd.DataFrame(rows)
+
+
+def write_tables(out: Path, run_ids: set[str], point_keys: list[str], csv: bool = False):
+    """Write results (one row per run) and summary (mean, 95% CI per point) atomically."""
+    results = load_rows(out)
+    results = results[results["run_id"].isin(run_ids)].sort_values(["point", "seed_index"]).reset_index(drop=True)
+    summary = summarise(results, point_keys)
+    for frame, name in ((results, RESULTS), (summary, SUMMARY)):
+        atomic_write(out / name, frame.to_parquet)
+        if csv:
+            atomic_write(out / name.replace(".parquet", ".csv"), lambda p, f=frame: f.to_csv(p, index=False))
+    return results
+
+
+def summarise(results, keys: list[str]):
+    """Mean, standard deviation, count and 95% confidence half-width per grid point."""
+    import pandas as pd
+    from scipy import stats
+
+    done = results[results["status"] == "done"]
+    rows = []
+    for values, group in done.groupby(keys, sort=True) if len(done) else ():
+        values = values if isinstance(values, tuple) else (values,)
+        row = dict(zip(keys, values, strict=True))
+        row["n"] = len(group)
+        for metric in (m for m in METRICS if m in group):
+            col = pd.to_numeric(group[metric], errors="coerce").dropna()
+            n = len(col)
+            mean = float(col.mean()) if n else math.nan
+            sd = float(col.std(ddof=1)) if n > 1 else math.nan
+            half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)) if n > 1 else math.nan
+            row.update({f"{metric}": mean, f"{metric}_sd": sd, f"{metric}_ci95": half})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+SWEEP_COPY = "sweep.toml"
+
+
+PLAN = "plan.json"
+"""Every run the sweep will have (id and point), written when it starts: `plot` and `report`
+on a sweep that is still running or was stopped show what is done and list the rest."""

@@ -1,0 +1,1 @@
+"""The generated scenario: configuration, IDs, the network and demand, the test corridors."""

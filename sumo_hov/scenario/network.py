@@ -1,0 +1,219 @@
+"""The generated corridor: plain XML (nodes, edges, connections) -> netconvert -> .net.xml.
+
+Layout, in the paper's coordinate x along the AV lane (x = 0 where the merge region
+starts)::
+
+    up     [-U, 0]       general lanes 0..G-1, AV lane G
+    merge  [0, L]        general lanes, AV lane G, acceleration lane G+1 (the merge region)
+    down   [L, L + Dn]   general lanes, AV lane G
+    ramp   [x_g - e, 0]  one lane feeding the acceleration lane; hold point x_g on it
+
+The ramp joins on the left of the AV lane (the AV lane is the leftmost mainline lane,
+as HOV lanes usually are). The network is built without internal junction lanes, so a
+vehicle's x is its lane position plus its edge's offset, exactly. Lane permissions
+admit only the AV class on the AV lane, the ramp and the acceleration lane; the
+general lanes admit every road class except AVs.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+from xml.sax.saxutils import quoteattr
+
+from sumo_hov.files import exit_status
+from sumo_hov.scenario.config import Geometry
+from sumo_hov.scenario.ids import AV_CLASS, DOWN, GENERAL_CLASSES, MERGE, RAMP, UP
+
+if TYPE_CHECKING:
+    from sumo_hov.control.geometry import MergeSite
+
+
+LANE_SPEED = 70.0
+"""Speed limit of the AV lane and ramp [m/s]; the AVs' own v_max (vType maxSpeed) binds."""
+
+
+class NetconvertError(RuntimeError):
+    """netconvert failed; the message carries its stderr."""
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """Edge IDs, lane indices and x offsets of the generated network."""
+
+    geometry: Geometry
+
+    @property
+    def av_lane(self) -> int:
+        """Index of the AV lane on the mainline edges."""
+        return self.geometry.general_lanes
+
+    @property
+    def accel_lane(self) -> int:
+        """Index of the acceleration lane (merge region) on the merge edge."""
+        return self.geometry.general_lanes + 1
+
+    @property
+    def ramp_length(self) -> float:
+        """Length of the ramp edge [m]."""
+        return -self.geometry.hold_x + self.geometry.ramp_extra
+
+    @property
+    def hold_pos(self) -> float:
+        """Lane position of the hold point x_g on the ramp edge [m]."""
+        return self.geometry.ramp_extra
+
+    def edge_offsets(self) -> dict[str, float]:
+        """x of each edge's start: x = lane position + offset."""
+        g = self.geometry
+        return {UP: -g.upstream_length, MERGE: 0.0, DOWN: g.merge_length, RAMP: -self.ramp_length}
+
+    def edge_lengths(self) -> dict[str, float]:
+        g = self.geometry
+        return {UP: g.upstream_length, MERGE: g.merge_length, DOWN: g.downstream_length, RAMP: self.ramp_length}
+
+    def mainline_length(self) -> float:
+        """Route length of a mainline vehicle, from the start of ``up`` to the end of ``down``."""
+        g = self.geometry
+        return g.upstream_length + g.merge_length + g.downstream_length
+
+
+def _fmt(value: float) -> str:
+    return f"{value:.2f}"
+
+
+def nodes_xml(spec: NetworkSpec) -> str:
+    g = spec.geometry
+    ramp_y = 3.2 * (g.general_lanes + 1) + 30.0
+    nodes = [
+        ("main_start", -g.upstream_length, 0.0),
+        ("merge_start", 0.0, 0.0),
+        ("merge_end", g.merge_length, 0.0),
+        ("main_end", g.merge_length + g.downstream_length, 0.0),
+        ("ramp_start", -spec.ramp_length, ramp_y),
+    ]
+    rows = [f'    <node id="{n}" x="{_fmt(x)}" y="{_fmt(y)}" type="priority"/>' for n, x, y in nodes]
+    return "<nodes>\n" + "\n".join(rows) + "\n</nodes>\n"
+
+
+def _lanes(n_general: int, extra: list[str]) -> list[str]:
+    general = [f'allow="{GENERAL_CLASSES}"'] * n_general
+    return general + extra
+
+
+def edges_xml(spec: NetworkSpec) -> str:
+    g = spec.geometry
+    lengths = spec.edge_lengths()
+    av = f'allow="{AV_CLASS}" speed="{_fmt(LANE_SPEED)}"'
+    edges = {
+        UP: ("main_start", "merge_start", _lanes(g.general_lanes, [av])),
+        MERGE: ("merge_start", "merge_end", _lanes(g.general_lanes, [av, av])),
+        DOWN: ("merge_end", "main_end", _lanes(g.general_lanes, [av])),
+        RAMP: ("ramp_start", "merge_start", [av]),
+    }
+    rows = []
+    for edge_id, (src, dst, lanes) in edges.items():
+        rows.append(
+            f'    <edge id="{edge_id}" from="{src}" to="{dst}" numLanes="{len(lanes)}" '
+            f'speed="{_fmt(g.general_speed)}" length="{_fmt(lengths[edge_id])}" priority="2">'
+        )
+        rows += [f'        <lane index="{i}" {attrs}/>' for i, attrs in enumerate(lanes)]
+        rows.append("    </edge>")
+    return "<edges>\n" + "\n".join(rows) + "\n</edges>\n"
+
+
+def connections_xml(spec: NetworkSpec) -> str:
+    rows = []
+    for i in range(spec.av_lane + 1):
+        rows.append(f'    <connection from="{UP}" to="{MERGE}" fromLane="{i}" toLane="{i}"/>')
+        rows.append(f'    <connection from="{MERGE}" to="{DOWN}" fromLane="{i}" toLane="{i}"/>')
+    rows.append(f'    <connection from="{RAMP}" to="{MERGE}" fromLane="0" toLane="{spec.accel_lane}"/>')
+    return "<connections>\n" + "\n".join(rows) + "\n</connections>\n"
+
+
+PLAIN_FILES = ("hov.nod.xml", "hov.edg.xml", "hov.con.xml")
+NET_FILE = "hov.net.xml"
+
+
+def write_plain_xml(spec: NetworkSpec, folder: Path) -> list[Path]:
+    """Write the plain-XML sources of the network into ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    texts = (nodes_xml(spec), edges_xml(spec), connections_xml(spec))
+    paths = []
+    for name, text in zip(PLAIN_FILES, texts, strict=True):
+        path = folder / name
+        path.write_text('<?xml version="1.0" encoding="UTF-8"?>\n' + text, encoding="utf-8")
+        paths.append(path)
+    return paths
+
+
+def _netconvert_binary() -> str:
+    import sumolib
+
+    return sumolib.checkBinary("netconvert")
+
+
+_HEADER = re.compile(r"<!-- generated on .*?-->\n", re.DOTALL)
+
+
+def build_network(spec: NetworkSpec, folder: Path) -> Path:
+    """Write the plain XML and run netconvert; return the path of the built .net.xml.
+
+    netconvert's header comment (date, absolute paths) is replaced by a fixed one, so
+    that building the same spec twice gives byte-identical files.
+    """
+    folder = Path(folder)
+    nod, edg, con = write_plain_xml(spec, folder)
+    net = folder / NET_FILE
+    cmd = [
+        _netconvert_binary(),
+        "--node-files", nod.name, "--edge-files", edg.name, "--connection-files", con.name,
+        "--output-file", net.name,
+        "--no-internal-links", "true", "--no-turnarounds", "true",
+        "--offset.disable-normalization", "true", "--geometry.remove", "false",
+        "--no-warnings", "true",
+    ]  # fmt: skip
+    try:
+        proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, check=False)
+    except OSError as err:
+        raise NetconvertError(f"netconvert could not be started: {err}") from err
+    if proc.returncode != 0 or not net.exists():
+        raise NetconvertError(f"netconvert failed ({exit_status(proc.returncode)}): {proc.stderr.strip()}")
+    text = net.read_text(encoding="utf-8")
+    sources = ", ".join(PLAIN_FILES)
+    header = f"<!-- built by sumo-hov from {quoteattr(sources)[1:-1]} with netconvert -->\n"
+    net.write_text(_HEADER.sub(header, text, count=1), encoding="utf-8")
+    return net
+
+
+SHIPPED: dict[str, Geometry] = {"default": Geometry()}
+"""Networks kept under ``networks/``: the geometry of every shipped scenario."""
+
+
+def regenerate(folder: Path) -> list[Path]:
+    """Rebuild every shipped network into ``folder/<name>/``; return the built nets."""
+    return [build_network(NetworkSpec(geometry), Path(folder) / name) for name, geometry in SHIPPED.items()]
+
+
+def merge_site(spec: NetworkSpec, name: str = "ramp") -> MergeSite:
+    """The merge site of a network generated from ``spec`` (s = x there)."""
+    from sumo_hov.control.geometry import MergeSite
+    from sumo_hov.scenario.ids import RAMP_ROUTE, RAMP_TYPE
+
+    offsets = spec.edge_offsets()
+    accel = f"{MERGE}_{spec.accel_lane}"
+    return MergeSite(
+        name=name,
+        av_lanes={f"{e}_{spec.av_lane}": offsets[e] for e in (UP, MERGE, DOWN)},
+        s0=0.0,
+        ramp_lanes={f"{RAMP}_0": offsets[RAMP], accel: offsets[MERGE]},
+        accel_lanes={accel: spec.av_lane},
+        merge_length=spec.geometry.merge_length,
+        hold_x=spec.geometry.hold_x,
+        hold_lane=f"{RAMP}_0",
+        ramp_route=RAMP_ROUTE,
+        ramp_types=(RAMP_TYPE,),
+    )
