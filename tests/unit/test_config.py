@@ -187,7 +187,7 @@ def test_the_readme_metrics_table_is_the_registrys():
 def test_the_cli_table_the_sweep_columns_and_the_report_come_from_the_registry():
     from sumo_hov.analysis import plots
     from sumo_hov.analysis.registry import METRICS, keys
-    from sumo_hov.cli import app as cli
+    from sumo_hov.cli import run as cli
     from sumo_hov.experiments import batch
 
     assert [row[0] for row in cli.TABLE] == [m.key for m in METRICS if m.cli]

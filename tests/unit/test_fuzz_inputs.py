@@ -17,6 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sumo_hov.cli import app as cli
+from sumo_hov.cli import run as run_command
+from sumo_hov.cli import sweep as sweep_command
 
 KEYS = ["t_v", "v_max", "alpha", "h", "k", "tau", "d_max", "a_max", "l_plat", "n_plat", "duration", "seed",
         "step_length", "merge_length", "hold_x", "ramp_veh_per_h", "backend", "refill", "speed"]  # fmt: skip
@@ -99,7 +101,7 @@ def test_run_on_any_scenario_file_exits_0_or_2_and_writes_nothing_on_2(text, tmp
     folder = Path(tempfile.mkdtemp(dir=tmp_path))  # a fresh folder per example
     (folder / "s.toml").write_bytes(text.encode("utf-8", "surrogateescape"))
     out = folder / "out"
-    monkeypatch.setattr(cli, "format_table", lambda result: "")
+    monkeypatch.setattr(run_command, "format_table", lambda result: "")
     code, err = _run(["run", "s.toml", "--out", str(out)], monkeypatch, capsys, folder)
     assert code in (0, 2), err
     if code == 2:
@@ -110,7 +112,7 @@ def test_run_on_any_scenario_file_exits_0_or_2_and_writes_nothing_on_2(text, tmp
 @given(pairs=st.lists(st.tuples(st.sampled_from([*KEYS, "model.t_v", "run.seed", "x.y"]), values), max_size=3))
 def test_run_with_any_set_values_exits_0_or_2(pairs, tmp_path, monkeypatch, capsys):
     out = Path(tempfile.mkdtemp(dir=tmp_path)) / "out"
-    monkeypatch.setattr(cli, "format_table", lambda result: "")
+    monkeypatch.setattr(run_command, "format_table", lambda result: "")
     argv = ["run", "--out", str(out)]
     for key, value in pairs:
         argv += ["--set", f"{key}={_toml_value(value)}"]
@@ -126,7 +128,7 @@ def test_sweep_on_any_sweep_file_exits_0_or_2_and_writes_nothing_on_2(text, tmp_
     folder = Path(tempfile.mkdtemp(dir=tmp_path))  # a fresh folder per example
     (folder / "s.toml").write_bytes(text.encode("utf-8", "surrogateescape"))
     out = folder / "out"
-    monkeypatch.setattr(cli, "_sweep_and_plot", lambda sweep, out, args: 0)
+    monkeypatch.setattr(sweep_command, "sweep_and_plot", lambda sweep, out, args: 0)
     code, err = _run(["sweep", "s.toml", "--out", str(out)], monkeypatch, capsys, folder)
     assert code in (0, 2), err
     if code == 2:
@@ -168,8 +170,8 @@ def test_any_command_line_exits_0_1_or_2_and_never_raises(argv, tmp_path, monkey
 
     folder = Path(tempfile.mkdtemp(dir=tmp_path))
     (folder / "s.toml").write_text("[grid]\nt_v = [1.0]\n")
-    monkeypatch.setattr(cli, "_sweep_and_plot", lambda sweep, out, args: 0)
-    monkeypatch.setattr(cli, "format_table", lambda result: "")
+    monkeypatch.setattr(sweep_command, "sweep_and_plot", lambda sweep, out, args: 0)
+    monkeypatch.setattr(run_command, "format_table", lambda result: "")
     monkeypatch.setattr(sumo_hov.scenario.network, "build_network", lambda spec, out: out / "hov.net.xml")
     code, err = _run(argv, monkeypatch, capsys, folder)
     assert code in (0, 1, 2), err

@@ -102,7 +102,7 @@ def test_ablation_gives_each_variant_against_the_default_at_each_t_v():
 
 
 def test_reproduce_writes_and_prints_the_study_table_of_a_sweep_folder(tmp_path, capsys):
-    from sumo_hov.cli.app import _write_study
+    from sumo_hov.cli.reproduce import _write_study
 
     _synthetic({0.1: 0.0, 0.05: 0.01, 0.025: 0.012}).to_parquet(tmp_path / RESULTS)
     _write_study("convergence", tmp_path)

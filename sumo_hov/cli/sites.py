@@ -1,0 +1,45 @@
+"""``sumo-hov sites``: the merge sites of your own network, for sumo_hov.plugin.attach."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from sumo_hov.model.params import ConfigError
+
+HELP = "find the merge sites of a network"
+DESCRIPTION = (
+    "Find every on-ramp that joins the AV lane of NET through an acceleration lane and print its "
+    "resolved geometry (or, with --json, the SiteSpecs for sumo_hov.plugin.attach). Exit codes: 0 done, "
+    "2 bad input (a missing file, an unknown lane, no sites found, a ramp too short for x_g)."
+)
+
+
+def add_arguments(sites: argparse.ArgumentParser) -> None:
+    sites.add_argument("net", help="the network (.net.xml)")
+    sites.add_argument("--av-lanes", nargs="+", required=True, metavar="LANE",
+                       help="the normal lanes of the AV lane, upstream to downstream")  # fmt: skip
+    sites.add_argument("--hold-x", type=float, default=-150.0, help="x_g [m] (< 0), default -150")
+    sites.add_argument("--ramp-types", nargs="+", default=["ramp_av"], metavar="TYPE",
+                       help="vTypes of the ramp vehicles (default ramp_av)")  # fmt: skip
+    sites.add_argument("--json", action="store_true", help="print the SiteSpecs as one JSON object")
+
+
+def execute(args: argparse.Namespace) -> int:
+    from sumo_hov.control.geometry import SiteError
+    from sumo_hov.sumo.discovery import describe, find_sites, load_net, spec_to_dict
+
+    try:
+        net = load_net(args.net)
+        specs = find_sites(net, args.av_lanes, hold_x=args.hold_x, ramp_types=args.ramp_types)
+        if not specs:
+            raise SiteError(f"no merge sites on the AV lane {' '.join(args.av_lanes)} of {args.net}")
+        text = describe(specs, net, args.av_lanes)
+    except (OSError, SiteError) as err:
+        raise ConfigError(str(err)) from None
+    if args.json:
+        print(json.dumps({"net": str(args.net), "av_lanes": args.av_lanes,
+                          "sites": [spec_to_dict(spec) for spec in specs]}, indent=2))  # fmt: skip
+    else:
+        print(text, end="")
+    return 0
