@@ -2,6 +2,6 @@
 
 import sys
 
-from sumo_hov.cli.app import main
+from sumo_hov.cli import main
 
 sys.exit(main())
