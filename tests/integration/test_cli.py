@@ -102,7 +102,15 @@ def test_version_and_every_command_has_its_own_help(capsys):
 @pytest.mark.sumo
 def test_reproduce_works_from_a_wheel_installed_outside_the_checkout(tmp_path):
     """Built wheel (not editable) in a venv that reuses the installed dependencies, run from
-    a folder outside the checkout: the shipped sweep files come from the package."""
+    a folder outside the checkout: the shipped sweep files come from the package.
+
+    The venv sees the dependencies of the interpreter running the tests, whether that is a
+    virtualenv's or the system's: its site-packages folders are added by a ``.pth`` file (a
+    venv made with ``system_site_packages`` would see the base interpreter's, not an outer
+    virtualenv's). Folders added so are not scanned for ``.pth`` files, so the checkout's own
+    editable install stays invisible and the wheel's copy is the one imported."""
+    import site
+    import sysconfig
     import venv
 
     root = Path(__file__).resolve().parents[2]
@@ -110,8 +118,12 @@ def test_reproduce_works_from_a_wheel_installed_outside_the_checkout(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(root)],
                    check=True, capture_output=True)  # fmt: skip
     env_dir = tmp_path / "venv"
-    venv.EnvBuilder(system_site_packages=True, with_pip=True).create(env_dir)
+    venv.EnvBuilder(with_pip=True).create(env_dir)
     python = env_dir / "bin" / "python"
+    inner = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                           capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+    outer = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages()}
+    (Path(inner) / "outer_dependencies.pth").write_text("".join(f"{d}\n" for d in sorted(outer) if Path(d).is_dir()))
     wheel = next(wheels.glob("sumo_hov-*.whl"))
     subprocess.run([python, "-m", "pip", "install", "--no-deps", "-q", str(wheel)], check=True, capture_output=True)
     work = tmp_path / "elsewhere"
