@@ -26,8 +26,9 @@ from collections.abc import Sequence
 
 from sumo_hov.control.controller import ControlError, HovController
 from sumo_hov.control.geometry import MergeSite, SiteError
-from sumo_hov.model.merge import open_lane_releases, predict_arrival
 from sumo_hov.model.params import Comms, ModelParams
+from sumo_hov.model.ramp_limits import predict_arrival
+from sumo_hov.model.release import open_lane_releases
 from sumo_hov.sumo.session import Session
 from sumo_hov.sumo.sites import SiteSpec, check_ids, check_number, resolve_sites
 

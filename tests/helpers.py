@@ -8,8 +8,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from sumo_hov.analysis.registry import keys
-from sumo_hov.model.merge import approach_demand, expected_entry_speed
+from sumo_hov.model.approach import approach_demand
 from sumo_hov.model.params import ModelParams
+from sumo_hov.model.release import expected_entry_speed
 
 SHORT = 600.0  # [s] long enough for ~30 merges of the default scenario
 

@@ -30,7 +30,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
 from sumo_hov.analysis.trajectories import Trajectories, load, states  # noqa: E402
-from sumo_hov.model.merge import s_a, s_b  # noqa: E402
+from sumo_hov.model.gate import s_a, s_b  # noqa: E402
 
 SPEED_CMAP = "turbo_r"
 """Speed colours: red slow, blue at v_max."""

@@ -274,7 +274,7 @@ def fcd_events(fcd, params, step_length: float):
     rule ``sumo``. In the order of events.csv (time, then site)."""
     import pandas as pd
 
-    from sumo_hov.model.merge import s_a, s_b
+    from sumo_hov.model.gate import s_a, s_b
 
     rows = []
     for site, f in fcd.groupby("site", sort=False):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
-from sumo_hov.model.merge import appendix_a_release, appendix_a_trigger, appendix_a_watched
+from sumo_hov.model.appendix_a import appendix_a_release, appendix_a_trigger, appendix_a_watched
 from sumo_hov.model.params import ModelParams
 
 

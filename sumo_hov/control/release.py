@@ -1,6 +1,6 @@
 """The release rule's scan of the AV lane (Eqs. 8-11, with the open lane of decision 21),
 bounded to the window of the AV lane that can matter, with the skip-ahead of
-:func:`sumo_hov.model.merge.release_lookahead` (docs/PERFORMANCE.md).
+:func:`sumo_hov.model.release.release_lookahead` (docs/PERFORMANCE.md).
 
 **The window.** A pair (b, a) can release only if a reaches x = 0 before m could, with Eq.
 (11a)'s margin: at any speed up to v_max that needs x_a > x* (:func:`release_window`). So
@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from sumo_hov.model.merge import Arrival, pair_releases, release_lookahead, release_pair, release_window
 from sumo_hov.model.params import ModelParams
+from sumo_hov.model.release import Arrival, pair_releases, release_lookahead, release_pair, release_window
 
 WINDOW_MARGIN = 200.0
 """[m] How far upstream of x* the window starts (a skip-ahead lasts at most this advance)."""

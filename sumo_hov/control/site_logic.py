@@ -19,19 +19,17 @@ from sumo_hov.control.queue import RampQueue
 from sumo_hov.control.records import Attempt, Phase, SiteStats, StepTiming, VehicleState, event
 from sumo_hov.control.release import ReleaseScan
 from sumo_hov.model.acc import vehicle_step
-from sumo_hov.model.merge import (
-    Arrival,
+from sumo_hov.model.approach import approach_demand, approach_step
+from sumo_hov.model.params import ModelParams
+from sumo_hov.model.ramp_limits import (
     SpeedLimits,
-    approach_demand,
-    approach_step,
-    expected_entry_speed,
     limited_approach_step,
     limited_arrival,
     limited_step,
     ramp_limits_bind,
-    region_decision,
 )
-from sumo_hov.model.params import ModelParams
+from sumo_hov.model.region import region_decision
+from sumo_hov.model.release import Arrival, expected_entry_speed
 
 _WAITING, _APPROACH = Phase.WAITING, Phase.APPROACH  # module constants: the per-step path avoids Enum lookups
 _NO_COMMANDS: list[Command] = []  # returned by idle ticks: never appended to

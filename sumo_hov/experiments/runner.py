@@ -20,7 +20,7 @@ from sumo_hov.analysis.events import write_events
 from sumo_hov.analysis.trajectories import fcd_options, queue_kinds, write_trace
 from sumo_hov.control.controller import HovController
 from sumo_hov.files import IncompleteRunError, RunFolder
-from sumo_hov.model.merge import min_merge_spacing
+from sumo_hov.model.gate import min_merge_spacing
 from sumo_hov.model.stats import mean_or_nan, normalised_rms
 from sumo_hov.scenario.config import Scenario, to_toml
 from sumo_hov.scenario.demand import expected_flow, platoon_schedule, ramp_arrivals, streams, sumo_seed, write_routes

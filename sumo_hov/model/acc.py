@@ -153,26 +153,3 @@ def speed_limits(v_free: float, a_new: float, v_max: float) -> tuple[float, floa
     if v_free <= 0.0:
         return 0.0, (0.0 if a_new < 0.0 else a_new)
     return v_free, a_new
-
-
-def appendix_a_constants(p: ModelParams) -> dict[str, float]:
-    """Eqs. (A2), (A4), (A5): lambda_1, lambda_2, theta and T of the linear ACC response.
-
-    ``T`` is the time scale of Eq. (A5): the largest deceleration of a follower after a
-    speed step ``dv`` (neglecting tau and xi) is ``dv / T`` (Eq. A1). For Table 1, T = 2 s.
-    Underdamped parameter sets (complex lambdas) are rejected: Appendix A assumes real roots.
-    """
-    s = p.alpha + p.k
-    disc = s * s - 4.0 * p.alpha / p.h
-    if disc <= 0.0:
-        raise ValueError("Appendix A needs real, distinct eigenvalues: (alpha + k)^2 > 4 alpha / h")
-    lam1 = 0.5 * (-s + np.sqrt(disc))
-    lam2 = 0.5 * (-s - np.sqrt(disc))
-    theta = np.log(lam2 / lam1) / (lam1 - lam2)
-    peak = lam1 * lam2 / (lam1 - lam2) * (np.exp(lam1 * theta) - np.exp(lam2 * theta))
-    return {"lambda1": float(lam1), "lambda2": float(lam2), "theta": float(theta), "T": float(1.0 / peak)}
-
-
-def appendix_a_max_decel(dv: float, p: ModelParams) -> float:
-    """Eq. (A1): largest deceleration of b after a merge with speed difference ``dv``."""
-    return dv / appendix_a_constants(p)["T"]

@@ -7,7 +7,7 @@ import contextlib
 
 import pytest
 
-from sumo_hov.model.merge import predict_arrival
+from sumo_hov.model.ramp_limits import predict_arrival
 from sumo_hov.plugin import ControlError, SiteError, SiteWarning, attach
 from sumo_hov.scenario import corridors
 from sumo_hov.scenario.corridors import CorridorSpec

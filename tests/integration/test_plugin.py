@@ -10,7 +10,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
 import corridor_net  # noqa: E402
 
-from sumo_hov.model.merge import min_merge_spacing  # noqa: E402
+from sumo_hov.model.gate import min_merge_spacing  # noqa: E402
 from sumo_hov.model.params import ModelParams  # noqa: E402
 from sumo_hov.plugin import SiteError, SiteSpec, attach  # noqa: E402
 

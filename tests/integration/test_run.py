@@ -11,7 +11,7 @@ import sumolib
 from helpers import REQUIRED_KEYS, SHORT, comparable
 
 from sumo_hov.experiments.runner import CONFIG, EVENTS, RESULT, TRIPINFO, prepare, run_scenario
-from sumo_hov.model.merge import min_merge_spacing
+from sumo_hov.model.gate import min_merge_spacing
 from sumo_hov.scenario.config import Scenario, load_scenario
 from sumo_hov.scenario.demand import expected_flow, platoon_schedule, streams
 from sumo_hov.scenario.ids import MAIN_PREFIX

@@ -7,8 +7,6 @@ import pytest
 
 from sumo_hov.model.acc import (
     acc_demand,
-    appendix_a_constants,
-    appendix_a_max_decel,
     clip_demand,
     follow_demand,
     held_demand,
@@ -18,6 +16,7 @@ from sumo_hov.model.acc import (
     mid_lag_factor,
     vehicle_step,
 )
+from sumo_hov.model.appendix_a import appendix_a_constants, appendix_a_max_decel
 from sumo_hov.model.params import ModelParams
 
 P = ModelParams()

@@ -4,7 +4,7 @@ from types import SimpleNamespace
 
 from sumo_hov.control.records import LaneStats
 from sumo_hov.experiments.runner import invariants
-from sumo_hov.model.merge import min_merge_spacing
+from sumo_hov.model.gate import min_merge_spacing
 from sumo_hov.scenario.config import Scenario
 
 S = Scenario()

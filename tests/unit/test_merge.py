@@ -7,24 +7,19 @@ import numpy as np
 import pytest
 from helpers import approach_reference, crossing
 
-from sumo_hov.model.merge import (
-    appendix_a_release,
-    appendix_a_trigger,
-    approach_demand,
-    eq14_demand,
+from sumo_hov.model.appendix_a import appendix_a_release, appendix_a_trigger
+from sumo_hov.model.approach import approach_demand
+from sumo_hov.model.gate import gap_verified, min_merge_spacing, s_a, s_b
+from sumo_hov.model.params import ModelParams
+from sumo_hov.model.region import eq14_demand, region_decision
+from sumo_hov.model.release import (
     expected_entry_speed,
-    gap_verified,
     hold_time,
-    min_merge_spacing,
     open_lane_releases,
     pair_releases,
-    region_decision,
     release_lookahead,
     release_pair,
-    s_a,
-    s_b,
 )
-from sumo_hov.model.params import ModelParams
 
 P = ModelParams()  # Table 1, T_v = 2.5 s, v_max = 38 m/s
 L = 500.0
@@ -359,7 +354,7 @@ def test_appendix_a_braking_stops_once_speed_difference_is_below_d_prime_times_t
 def test_the_approach_reaches_x0_when_and_as_fast_as_the_exact_solution_says(dt):
     """Eq. (12) is integrated exactly per step, so the step length only enters through the
     ballistic position update: arrival time and speed at x = 0 within 1e-3 s and 1e-3 m/s."""
-    from sumo_hov.model.merge import approach_step
+    from sumo_hov.model.approach import approach_step
 
     t_ref, v_ref = approach_reference(P, X_G)
     assert 10.4 < t_ref < 10.6 and 29.3 < v_ref < 29.5  # Table 1: slower than v_m0 = 30 m/s
@@ -380,7 +375,7 @@ def test_the_approach_reaches_x0_when_and_as_fast_as_the_exact_solution_says(dt)
                                     ModelParams(tau=0.1, k=2.5)])  # fmt: skip
 def test_the_approach_flow_does_not_depend_on_how_time_is_cut_into_steps(params):
     """Under- and overdamped approaches, and tau = 0: 10 s in one piece or in 997 steps."""
-    from sumo_hov.model.merge import approach_flow
+    from sumo_hov.model.approach import approach_flow
 
     v_m0 = expected_entry_speed(X_G, params)
     whole = approach_flow(0.0, 0.0, 10.0, v_m0, params)
@@ -428,7 +423,7 @@ def test_a_set_entry_speed_target_replaces_a_max_t_m_in_eqs_11_and_12():
 
 
 def test_appendix_a_watches_every_merge_or_only_those_eq_a1_calls_hard_or_none():
-    from sumo_hov.model.merge import appendix_a_watched
+    from sumo_hov.model.appendix_a import appendix_a_watched
 
     a1, off = dataclasses.replace(P, appendix_a="a1"), dataclasses.replace(P, appendix_a="off")
     assert appendix_a_watched(1.0, P) and appendix_a_watched(10.0, P)
@@ -439,7 +434,7 @@ def test_appendix_a_watches_every_merge_or_only_those_eq_a1_calls_hard_or_none()
 
 def _limited_run(limits, p=P, dt=0.1, x=X_G):
     """The limited approach from rest at x_g with SUMO's ballistic positions: (x, v) per step."""
-    from sumo_hov.model.merge import limited_approach_step
+    from sumo_hov.model.ramp_limits import limited_approach_step
 
     v, a, out = 0.0, 0.0, []
     v_m0 = expected_entry_speed(X_G, p)
@@ -451,7 +446,7 @@ def _limited_run(limits, p=P, dt=0.1, x=X_G):
 
 
 def test_the_envelope_is_the_current_limit_and_a_braking_curve_to_each_limit_ahead():
-    from sumo_hov.model.merge import SpeedLimits
+    from sumo_hov.model.ramp_limits import SpeedLimits
 
     lim = SpeedLimits(((-200.0, -30.0, 45.0), (-30.0, -25.0, 15.0), (-25.0, 500.0, 45.0)), 2.0)
     assert lim.envelope(-27.0, 38.0) == 15.0
@@ -464,7 +459,7 @@ def test_the_envelope_is_the_current_limit_and_a_braking_curve_to_each_limit_ahe
 def test_the_limited_approach_never_exceeds_a_lanes_limit_and_brakes_within_d_max(dt):
     """A 15 m/s junction lane 30 m before x = 0: at no step end is m above the limit of the
     lane its front is on, it never brakes harder than d_max, and it reaches x = 0."""
-    from sumo_hov.model.merge import SpeedLimits
+    from sumo_hov.model.ramp_limits import SpeedLimits
 
     pieces = ((-200.0, -30.0, 45.0), (-30.0, -25.0, 15.0), (-25.0, 500.0, 45.0))
     lim = SpeedLimits(pieces, P.d_max)
@@ -478,7 +473,8 @@ def test_the_limited_approach_never_exceeds_a_lanes_limit_and_brakes_within_d_ma
 
 
 def test_the_release_rule_predicts_the_limited_profile_and_is_the_papers_without_binding_limits():
-    from sumo_hov.model.merge import Arrival, SpeedLimits, limited_arrival, predict_arrival, ramp_limits_bind
+    from sumo_hov.model.ramp_limits import SpeedLimits, limited_arrival, predict_arrival, ramp_limits_bind
+    from sumo_hov.model.release import Arrival
 
     free = SpeedLimits(((-200.0, 0.0, 45.0), (0.0, 500.0, 45.0)), P.d_max)
     assert not ramp_limits_bind(X_G, L, P, free)

@@ -7,8 +7,8 @@ from bisect import bisect_left
 import numpy as np
 
 from sumo_hov.control.release import WINDOW_MARGIN, ReleaseScan
-from sumo_hov.model.merge import Arrival, pair_releases, release_pair, release_window
 from sumo_hov.model.params import ModelParams
+from sumo_hov.model.release import Arrival, pair_releases, release_pair, release_window
 
 X_G = -150.0
 

@@ -15,8 +15,9 @@ from sumo_hov.control.commands import AddVehicle, ChangeLane, Remove, SetSpeed
 from sumo_hov.control.geometry import MergeSite
 from sumo_hov.control.records import Phase, StepTiming
 from sumo_hov.control.site_logic import SiteLogic
-from sumo_hov.model.merge import hold_time, min_merge_spacing
+from sumo_hov.model.gate import min_merge_spacing
 from sumo_hov.model.params import ModelParams
+from sumo_hov.model.release import hold_time
 
 P = ModelParams()
 S0 = 1000.0  # s of the merge region's start
@@ -233,7 +234,8 @@ def test_appendix_a_readings_decide_which_merges_are_watched(mode, watched):
 
 
 def test_the_approach_command_follows_eq_12_exactly_from_rest():
-    from sumo_hov.model.merge import approach_flow, expected_entry_speed
+    from sumo_hov.model.approach import approach_flow
+    from sumo_hov.model.release import expected_entry_speed
 
     logic, reader, _ = make_logic()
     waiting_head(logic, reader)
