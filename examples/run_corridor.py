@@ -15,7 +15,7 @@ from pathlib import Path
 import corridor_net
 import libsumo
 
-from sumo_hov.analysis.trajectories import plugin_fcd_options, write_trajectories
+from sumo_hov.analysis.trajectory_files import plugin_fcd_options, write_trajectories
 from sumo_hov.plugin import attach
 
 

@@ -249,7 +249,7 @@ def _sumo_fcd(scenario: Scenario, out: Path) -> list[str]:
     """SUMO's FCD of a SUMO case's window (the edges ``up``, ``merge`` and ``ramp``, as under
     ``run --fcd``) at every step: without a controller trace, the FCD is all ``show`` has to
     find the lane change and b's braking (sumo_hov.analysis.trajectories.fcd_events)."""
-    from sumo_hov.analysis.trajectories import fcd_options, write_sumo_sites
+    from sumo_hov.analysis.trajectory_files import fcd_options, write_sumo_sites
     from sumo_hov.scenario.network import NetworkSpec, merge_site
 
     site = merge_site(NetworkSpec(scenario.geometry))

@@ -17,7 +17,7 @@ from typing import Any
 
 from sumo_hov import __version__
 from sumo_hov.analysis.events import write_events
-from sumo_hov.analysis.trajectories import fcd_options, queue_kinds, write_trace
+from sumo_hov.analysis.trajectory_files import fcd_options, queue_kinds, write_trace
 from sumo_hov.control.controller import HovController
 from sumo_hov.files import IncompleteRunError, RunFolder
 from sumo_hov.model.gate import min_merge_spacing

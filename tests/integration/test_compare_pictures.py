@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from sumo_hov.analysis import pictures, trajectories
+from sumo_hov.analysis.trajectory_files import FCD_ATTRIBUTES
 from sumo_hov.experiments import compare
 from sumo_hov.experiments.runner import run_scenario
 from sumo_hov.files import RunFolder
@@ -47,7 +48,7 @@ def test_a_sumo_case_has_the_fcd_of_the_window_at_every_step_and_no_controller(k
     spec, _ = kept["sumo_krauss"]
     run = RunFolder(Path(spec["out"]))
     raw = _raw(spec["out"])
-    assert set(raw.columns) == {"timestep_time", "vehicle_id"} | {f"vehicle_{a}" for a in trajectories.FCD_ATTRIBUTES}
+    assert set(raw.columns) == {"timestep_time", "vehicle_id"} | {f"vehicle_{a}" for a in FCD_ATTRIBUTES}
     assert np.allclose(np.diff(np.unique(raw["timestep_time"])), BASE.run.step_length)
     assert set(raw["vehicle_lane"].str.rpartition("_")[0]) == {"up", "merge", "ramp"}
     assert (run / run.FCD_EDGES).read_text().split() == ["edge:up", "edge:merge", "edge:ramp"]

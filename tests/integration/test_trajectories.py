@@ -12,6 +12,7 @@ import pytest
 from helpers import comparable
 
 from sumo_hov.analysis import pictures, trajectories
+from sumo_hov.analysis.trajectory_files import FCD_ATTRIBUTES, FCD_PERIOD, plugin_fcd_options, write_trajectories
 from sumo_hov.cli.app import main
 from sumo_hov.control.trace import RULES
 from sumo_hov.experiments.runner import run_scenario
@@ -49,8 +50,8 @@ def test_fcd_changes_no_result_and_no_event(runs):
 def test_the_fcd_holds_the_merge_area_and_the_ramp_only_with_the_chosen_attributes(runs):
     folder = runs[1][1]
     raw = pd.read_parquet(folder / RunFolder.FCD)
-    assert set(raw.columns) == {"timestep_time", "vehicle_id"} | {f"vehicle_{a}" for a in trajectories.FCD_ATTRIBUTES}
-    assert np.allclose(np.diff(np.unique(raw["timestep_time"])), trajectories.FCD_PERIOD)
+    assert set(raw.columns) == {"timestep_time", "vehicle_id"} | {f"vehicle_{a}" for a in FCD_ATTRIBUTES}
+    assert np.allclose(np.diff(np.unique(raw["timestep_time"])), FCD_PERIOD)
     assert {lane.rpartition("_")[0] for lane in raw["vehicle_lane"]} <= {"up", "merge", "ramp"}
     assert raw["vehicle_lane"].str.startswith("down").sum() == 0 and (raw["vehicle_lane"] == "merge_3").any()
     assert (folder / RunFolder.FCD_EDGES).read_text().split() == ["edge:up", "edge:merge", "edge:ramp"]
@@ -62,7 +63,7 @@ def test_the_trace_is_on_the_fcds_clock_and_positions_inside_the_window(drawn):
     assert set(tr["rule"]) <= set(RULES)
     assert tr["x"].between(-1000.0, 500.0).all()
     joined = tr.merge(traj.fcd, on=["time", "vehicle", "site"], suffixes=("", "_fcd"))
-    periods = (tr["time"] - traj.step_length) / trajectories.FCD_PERIOD
+    periods = (tr["time"] - traj.step_length) / FCD_PERIOD
     sampled = np.isclose(periods, np.round(periods), atol=1e-6)
     assert len(joined) == sampled.sum() > 100  # every row at a sample of SUMO's FCD is there
     assert np.allclose(joined["x"], joined["x_fcd"], atol=1e-5)  # SUMO writes 6 decimals
@@ -197,7 +198,7 @@ def test_show_draws_every_site_of_a_plugin_corridor_from_its_trajectories(tmp_pa
     corridors.write_routes(tmp_path, spec, 250.0, ramp_veh_h=400.0, general_veh_h=0.0)
     av_lanes, specs = corridors.lane_ids(spec)["av_lanes"], corridors.site_specs(spec)
     net = next(tmp_path.glob("*.net.xml"))
-    fcd = trajectories.plugin_fcd_options(tmp_path, net, av_lanes, specs)
+    fcd = plugin_fcd_options(tmp_path, net, av_lanes, specs)
     libsumo.start(["sumo", *corridors.sumo_args(tmp_path, 250.0), *fcd])
     try:
         ctrl = attach(libsumo, av_lanes, specs, av_types=("cav",))
@@ -208,7 +209,7 @@ def test_show_draws_every_site_of_a_plugin_corridor_from_its_trajectories(tmp_pa
     finally:
         with contextlib.suppress(Exception):
             libsumo.close()
-    trajectories.write_trajectories(tmp_path, ctrl)
+    write_trajectories(tmp_path, ctrl)
     sites = json.loads((tmp_path / RunFolder.SITES).read_text())["sites"]
     assert [s["name"] for s in sites] == ["r0", "r1"] and all(s["queue"] == "demand" for s in sites)
     out = pictures.draw_run(tmp_path, tmp_path / "pictures")
