@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from sumo_hov.analysis import pictures, trajectories
+from sumo_hov.analysis.merges import disturbances, site_events
 from sumo_hov.analysis.trajectory_files import FCD_ATTRIBUTES
 from sumo_hov.experiments import compare
 from sumo_hov.experiments.runner import run_scenario
@@ -98,7 +99,7 @@ def test_the_sumo_merge_picture_is_the_largest_drop_of_b_with_eq4_on_the_fcd(sum
     traj, drawn, _ = sumo_drawn
     mp = drawn["sites"]["ramp"]["merge"]
     w = mp["window"]
-    merges = pictures.site_events(traj, "ramp", "merge")
+    merges = site_events(traj, "ramp", "merge")
     assert w["m"] == merges.loc[w["index"], "vehicle"]
     # m is the vehicle that changed lanes at that time in the FCD
     m = traj.fcd[(traj.fcd["vehicle"] == w["m"])].set_index("time")["where"]
@@ -109,7 +110,7 @@ def test_the_sumo_merge_picture_is_the_largest_drop_of_b_with_eq4_on_the_fcd(sum
     inserted = float(ev[(ev["event"] == "inserted") & (ev["vehicle"] == w["m"])]["time"].iloc[0])
     b = f[(f["vehicle"] == w["b"]) & (f["where"] == "av") & f["time"].between(inserted, w["time"] + 20.0)]
     assert w["release"] == inserted and w["disturbance"] == pytest.approx(traj.params.v_max - b["speed"].min())
-    assert w["disturbance"] == pytest.approx(pictures.disturbances(traj, "ramp").max())
+    assert w["disturbance"] == pytest.approx(disturbances(traj, "ramp").max())
     # S_a, S_b of Eq. (4) on the FCD values at the lane change
     p = traj.params
     at = f[f["time"] == w["time"]].set_index("vehicle")

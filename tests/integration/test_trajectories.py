@@ -12,6 +12,10 @@ import pytest
 from helpers import comparable
 
 from sumo_hov.analysis import pictures, trajectories
+from sumo_hov.analysis.drawing import plt
+from sumo_hov.analysis.merges import disturbances, merge_window, site_events
+from sumo_hov.analysis.queue_picture import queue_picture
+from sumo_hov.analysis.time_space import time_space
 from sumo_hov.analysis.trajectory_files import FCD_ATTRIBUTES, FCD_PERIOD, plugin_fcd_options, write_trajectories
 from sumo_hov.cli.app import main
 from sumo_hov.control.trace import RULES
@@ -117,7 +121,7 @@ def test_the_time_space_diagram_marks_every_event_and_each_line_runs_forward(dra
     assert released <= set(ts["ramp_paths"])
     assert all(ts["ramp_paths"][m][1][0] == pytest.approx(-150.0, abs=1e-6) for m in released)
     # a part of the run: the events in it, the lines cut to it
-    part = pictures.time_space(traj, "ramp", pictures.plt.figure().add_subplot(), (100.0, 200.0))
+    part = time_space(traj, "ramp", plt.figure().add_subplot(), (100.0, 200.0))
     inside = ev[(ev["time"] >= 100.0) & (ev["time"] <= 200.0)]
     assert len(part["marks"]["merge"]) == (inside["event"] == "merge").sum() > 0
     assert all(t.min() >= 100.0 and t.max() <= 200.0 for t, _, _ in part["lines"].values())
@@ -130,9 +134,9 @@ def test_the_merge_picture_is_the_largest_disturbance_and_its_gate_as_at_the_mer
     traj, out, _ = drawn
     mp = out["sites"]["ramp"]["merge"]
     window = mp["window"]
-    merges = pictures.site_events(traj, "ramp", "merge")
+    merges = site_events(traj, "ramp", "merge")
     assert window["m"] == merges.loc[window["index"], "vehicle"]
-    drops = pictures.disturbances(traj, "ramp")
+    drops = disturbances(traj, "ramp")
     assert window["disturbance"] == drops.max() > 0.5
     # S_a and S_b from the FCD at the merge step are what the controller decided on
     at_merge = mp["gaps"].set_index("time").loc[window["time"]]
@@ -145,10 +149,10 @@ def test_the_merge_picture_is_the_largest_disturbance_and_its_gate_as_at_the_mer
     b = mp["states"]["b"]
     assert b["speed"].min() == pytest.approx(traj.params.v_max - window["disturbance"])
     # --merge N draws that one
-    other = pictures.merge_window(traj, "ramp", 0)
+    other = merge_window(traj, "ramp", 0)
     assert other["index"] == 0 and other["m"] == merges.loc[0, "vehicle"]
     with pytest.raises(IndexError):
-        pictures.merge_window(traj, "ramp", len(merges))
+        merge_window(traj, "ramp", len(merges))
 
 
 def test_the_queue_picture_gives_the_head_of_queue_waits_of_the_result(runs, drawn):
@@ -163,7 +167,7 @@ def test_the_queue_picture_gives_the_head_of_queue_waits_of_the_result(runs, dra
 def test_a_finite_ramp_demand_has_a_queue_length_whose_mean_is_the_results(tmp_path):
     scenario = SCENARIO.with_values({"ramp_veh_per_h": 500.0, "duration": 200.0})
     result = run_scenario(scenario, tmp_path / "run", fcd=True)
-    qp = pictures.queue_picture(trajectories.load(tmp_path / "run"), "ramp", pictures.plt.figure())
+    qp = queue_picture(trajectories.load(tmp_path / "run"), "ramp", plt.figure())
     assert qp["queue"] == "managed"
     assert qp["length"]["length"].mean() == pytest.approx(result["mean_queue_length"], rel=1e-12)
     assert qp["length"]["length"].max() == result["max_queue_length"]
