@@ -11,16 +11,18 @@
 
 from __future__ import annotations
 
+import json
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from sumo_hov.analysis.registry import METRICS, plot_label  # noqa: E402
+from sumo_hov.analysis.drawing import plt
+from sumo_hov.analysis.registry import METRICS, plot_label
+from sumo_hov.analysis.tables import PLAN, RESULTS, ROWS, SUMMARY, SWEEP_COPY, load_rows, summarise
+from sumo_hov.model.params import ConfigError
+from sumo_hov.scenario.config import flatten, resolve_key
 
 SERIES_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown")
 
@@ -115,12 +117,6 @@ def load_sweep_folder(folder: Path) -> SweepFolder:
     A folder with ``plan.json`` is read from its row files (each run's, written when it ends),
     so a sweep that is still running or was stopped shows what is done; an older folder from
     its tables."""
-    import tomllib
-
-    from sumo_hov.analysis.tables import PLAN, RESULTS, ROWS, SUMMARY, SWEEP_COPY
-    from sumo_hov.model.params import ConfigError
-    from sumo_hov.scenario.config import flatten, resolve_key
-
     folder = Path(folder)
     if not (folder / SWEEP_COPY).is_file():
         raise ConfigError(f"{folder}: no {SWEEP_COPY} here (run sumo-hov sweep into it first)")
@@ -152,8 +148,6 @@ def load_sweep_folder(folder: Path) -> SweepFolder:
 
 
 def _read_tables(folder: Path, names: tuple[str, ...]) -> list[pd.DataFrame]:
-    from sumo_hov.model.params import ConfigError
-
     tables = []
     for name in names:
         if not (folder / name).is_file():
@@ -169,11 +163,6 @@ def _read_tables(folder: Path, names: tuple[str, ...]) -> list[pd.DataFrame]:
 
 def _from_rows(folder: Path, plan_file: Path, rows: Path):
     """Results and summary of the planned runs that have a row, and the points still missing."""
-    import json
-
-    from sumo_hov.analysis.tables import load_rows, summarise
-    from sumo_hov.model.params import ConfigError
-
     try:
         plan = json.loads(plan_file.read_text(encoding="utf-8"))
         keys, runs = list(plan["keys"]), pd.DataFrame(plan["runs"])
