@@ -9,10 +9,12 @@ from helpers import approach_reference, crossing
 
 from sumo_hov.model.appendix_a import appendix_a_release, appendix_a_trigger
 from sumo_hov.model.approach import approach_demand
-from sumo_hov.model.gate import gap_verified, min_merge_spacing, s_a, s_b
+from sumo_hov.model.gate import gap_verified, gate_open, min_merge_spacing, s_a, s_b
 from sumo_hov.model.params import ModelParams
 from sumo_hov.model.region import eq14_demand, region_decision
 from sumo_hov.model.release import (
+    a_side_open,
+    b_side_open,
     expected_entry_speed,
     hold_time,
     open_lane_releases,
@@ -253,6 +255,25 @@ def test_approach_acceleration_follows_eq_12():
 
 def _region(x_a, x_b, x_m, v_m=28.0, v_a=38.0, v_b=38.0, a_m=0.0, p=P):
     return region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, L, p)
+
+
+def test_the_gate_opens_only_in_a_verified_gap_with_both_s_non_negative_and_room_to_a():
+    room = P.D + P.merge_min_gap  # x_a - x_m at exactly the minimum gap
+    assert gate_open(0.0, 0.0, True, 100.0 + room, 100.0, P)
+    assert not gate_open(0.0, 0.0, False, 100.0 + room, 100.0, P)
+    assert not gate_open(-1e-9, 0.0, True, 100.0 + room, 100.0, P)
+    assert not gate_open(0.0, -1e-9, True, 100.0 + room, 100.0, P)
+    assert not gate_open(0.0, 0.0, True, 100.0 + room - 1e-6, 100.0, P)
+
+
+def test_eq_11a_wants_a_at_x0_its_margin_before_m_and_eq_11b_b_its_margin_after():
+    t_m, v_m0, v = hold_time(X_G, P), expected_entry_speed(X_G, P), P.v_max
+    a_last = t_m - P.D / v - (P.h + P.t_v) * v_m0 / v + P.t_v  # the latest t_a Eq. (11a) admits
+    b_first = t_m + P.D / v + P.h + P.t_v - P.t_v * v_m0 / v  # the earliest t_b Eq. (11b) admits
+    assert a_side_open(a_last - 1e-6, v, t_m, v_m0, P) and not a_side_open(a_last + 1e-6, v, t_m, v_m0, P)
+    assert b_side_open(b_first + 1e-6, v, t_m, v_m0, P) and not b_side_open(b_first - 1e-6, v, t_m, v_m0, P)
+    assert not a_side_open(t_m, 1e-3, t_m, v_m0, P)  # Eq. (10): a never after m
+    assert not b_side_open(t_m, 1e3, t_m, v_m0, P)  # Eq. (10): b never before m
 
 
 def test_merge_happens_when_both_gate_conditions_hold_in_a_verified_gap():
