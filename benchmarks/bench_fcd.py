@@ -39,7 +39,7 @@ from pathlib import Path
 from sumo_hov import runner
 from sumo_hov.config import Scenario
 from sumo_hov.network import merge_site
-from sumo_hov.trajectories import fcd_options
+from sumo_hov.analysis.trajectory_files import fcd_options
 case, out, duration, seed = sys.argv[1], Path(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 scenario = Scenario().with_values({"duration": duration, "seed": seed})
 spec, cfg = runner.prepare(scenario, out)
@@ -59,7 +59,7 @@ from pathlib import Path
 import sumo_hov.controller as controller
 from sumo_hov import runner
 from sumo_hov.config import Scenario
-from sumo_hov.trajectories import queue_kinds, write_trace
+from sumo_hov.analysis.trajectory_files import queue_kinds, write_trace
 out, duration, seed = Path(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 scenario = Scenario().with_values({"duration": duration, "seed": seed})
 spec, cfg = runner.prepare(scenario, out)
