@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from sumo_hov.model.merge import Arrival, pair_releases, release_lookahead, release_pair, release_window
 from sumo_hov.model.params import ModelParams
+from sumo_hov.model.release import Arrival, pair_releases, release_lookahead, release_pair, release_window
 
 WINDOW_MARGIN = 200.0
 """[m] How far upstream of x* the window starts (a skip-ahead lasts at most this advance)."""

@@ -12,6 +12,11 @@ import pytest
 from helpers import comparable
 
 from sumo_hov.analysis import pictures, trajectories
+from sumo_hov.analysis.drawing import plt
+from sumo_hov.analysis.merges import disturbances, merge_window, site_events
+from sumo_hov.analysis.queue_picture import queue_picture
+from sumo_hov.analysis.time_space import time_space
+from sumo_hov.analysis.trajectory_files import FCD_ATTRIBUTES, FCD_PERIOD, plugin_fcd_options, write_trajectories
 from sumo_hov.cli.app import main
 from sumo_hov.control.trace import RULES
 from sumo_hov.experiments.runner import run_scenario
@@ -49,8 +54,8 @@ def test_fcd_changes_no_result_and_no_event(runs):
 def test_the_fcd_holds_the_merge_area_and_the_ramp_only_with_the_chosen_attributes(runs):
     folder = runs[1][1]
     raw = pd.read_parquet(folder / RunFolder.FCD)
-    assert set(raw.columns) == {"timestep_time", "vehicle_id"} | {f"vehicle_{a}" for a in trajectories.FCD_ATTRIBUTES}
-    assert np.allclose(np.diff(np.unique(raw["timestep_time"])), trajectories.FCD_PERIOD)
+    assert set(raw.columns) == {"timestep_time", "vehicle_id"} | {f"vehicle_{a}" for a in FCD_ATTRIBUTES}
+    assert np.allclose(np.diff(np.unique(raw["timestep_time"])), FCD_PERIOD)
     assert {lane.rpartition("_")[0] for lane in raw["vehicle_lane"]} <= {"up", "merge", "ramp"}
     assert raw["vehicle_lane"].str.startswith("down").sum() == 0 and (raw["vehicle_lane"] == "merge_3").any()
     assert (folder / RunFolder.FCD_EDGES).read_text().split() == ["edge:up", "edge:merge", "edge:ramp"]
@@ -62,7 +67,7 @@ def test_the_trace_is_on_the_fcds_clock_and_positions_inside_the_window(drawn):
     assert set(tr["rule"]) <= set(RULES)
     assert tr["x"].between(-1000.0, 500.0).all()
     joined = tr.merge(traj.fcd, on=["time", "vehicle", "site"], suffixes=("", "_fcd"))
-    periods = (tr["time"] - traj.step_length) / trajectories.FCD_PERIOD
+    periods = (tr["time"] - traj.step_length) / FCD_PERIOD
     sampled = np.isclose(periods, np.round(periods), atol=1e-6)
     assert len(joined) == sampled.sum() > 100  # every row at a sample of SUMO's FCD is there
     assert np.allclose(joined["x"], joined["x_fcd"], atol=1e-5)  # SUMO writes 6 decimals
@@ -116,7 +121,7 @@ def test_the_time_space_diagram_marks_every_event_and_each_line_runs_forward(dra
     assert released <= set(ts["ramp_paths"])
     assert all(ts["ramp_paths"][m][1][0] == pytest.approx(-150.0, abs=1e-6) for m in released)
     # a part of the run: the events in it, the lines cut to it
-    part = pictures.time_space(traj, "ramp", pictures.plt.figure().add_subplot(), (100.0, 200.0))
+    part = time_space(traj, "ramp", plt.figure().add_subplot(), (100.0, 200.0))
     inside = ev[(ev["time"] >= 100.0) & (ev["time"] <= 200.0)]
     assert len(part["marks"]["merge"]) == (inside["event"] == "merge").sum() > 0
     assert all(t.min() >= 100.0 and t.max() <= 200.0 for t, _, _ in part["lines"].values())
@@ -129,9 +134,9 @@ def test_the_merge_picture_is_the_largest_disturbance_and_its_gate_as_at_the_mer
     traj, out, _ = drawn
     mp = out["sites"]["ramp"]["merge"]
     window = mp["window"]
-    merges = pictures.site_events(traj, "ramp", "merge")
+    merges = site_events(traj, "ramp", "merge")
     assert window["m"] == merges.loc[window["index"], "vehicle"]
-    drops = pictures.disturbances(traj, "ramp")
+    drops = disturbances(traj, "ramp")
     assert window["disturbance"] == drops.max() > 0.5
     # S_a and S_b from the FCD at the merge step are what the controller decided on
     at_merge = mp["gaps"].set_index("time").loc[window["time"]]
@@ -144,10 +149,10 @@ def test_the_merge_picture_is_the_largest_disturbance_and_its_gate_as_at_the_mer
     b = mp["states"]["b"]
     assert b["speed"].min() == pytest.approx(traj.params.v_max - window["disturbance"])
     # --merge N draws that one
-    other = pictures.merge_window(traj, "ramp", 0)
+    other = merge_window(traj, "ramp", 0)
     assert other["index"] == 0 and other["m"] == merges.loc[0, "vehicle"]
     with pytest.raises(IndexError):
-        pictures.merge_window(traj, "ramp", len(merges))
+        merge_window(traj, "ramp", len(merges))
 
 
 def test_the_queue_picture_gives_the_head_of_queue_waits_of_the_result(runs, drawn):
@@ -162,7 +167,7 @@ def test_the_queue_picture_gives_the_head_of_queue_waits_of_the_result(runs, dra
 def test_a_finite_ramp_demand_has_a_queue_length_whose_mean_is_the_results(tmp_path):
     scenario = SCENARIO.with_values({"ramp_veh_per_h": 500.0, "duration": 200.0})
     result = run_scenario(scenario, tmp_path / "run", fcd=True)
-    qp = pictures.queue_picture(trajectories.load(tmp_path / "run"), "ramp", pictures.plt.figure())
+    qp = queue_picture(trajectories.load(tmp_path / "run"), "ramp", plt.figure())
     assert qp["queue"] == "managed"
     assert qp["length"]["length"].mean() == pytest.approx(result["mean_queue_length"], rel=1e-12)
     assert qp["length"]["length"].max() == result["max_queue_length"]
@@ -197,7 +202,7 @@ def test_show_draws_every_site_of_a_plugin_corridor_from_its_trajectories(tmp_pa
     corridors.write_routes(tmp_path, spec, 250.0, ramp_veh_h=400.0, general_veh_h=0.0)
     av_lanes, specs = corridors.lane_ids(spec)["av_lanes"], corridors.site_specs(spec)
     net = next(tmp_path.glob("*.net.xml"))
-    fcd = trajectories.plugin_fcd_options(tmp_path, net, av_lanes, specs)
+    fcd = plugin_fcd_options(tmp_path, net, av_lanes, specs)
     libsumo.start(["sumo", *corridors.sumo_args(tmp_path, 250.0), *fcd])
     try:
         ctrl = attach(libsumo, av_lanes, specs, av_types=("cav",))
@@ -208,7 +213,7 @@ def test_show_draws_every_site_of_a_plugin_corridor_from_its_trajectories(tmp_pa
     finally:
         with contextlib.suppress(Exception):
             libsumo.close()
-    trajectories.write_trajectories(tmp_path, ctrl)
+    write_trajectories(tmp_path, ctrl)
     sites = json.loads((tmp_path / RunFolder.SITES).read_text())["sites"]
     assert [s["name"] for s in sites] == ["r0", "r1"] and all(s["queue"] == "demand" for s in sites)
     out = pictures.draw_run(tmp_path, tmp_path / "pictures")
