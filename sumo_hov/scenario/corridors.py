@@ -49,8 +49,6 @@ speeds (9.3 m and 13.8 m/s for the entry with ``curved_ramps``).
 from __future__ import annotations
 
 import math
-import re
-import subprocess
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,7 +59,7 @@ from sumo_hov.model.kinematics import equilibrium_spacing
 from sumo_hov.model.params import ModelParams
 from sumo_hov.scenario.config import Demand
 from sumo_hov.scenario.ids import AV_CLASS, GENERAL_CLASSES
-from sumo_hov.scenario.network import NetconvertError
+from sumo_hov.sumo.netconvert import plain_element, run_netconvert, write_plain_files
 
 __all__ = [
     "CorridorSpec",
@@ -78,6 +76,7 @@ __all__ = [
 NET_FILE = "corridor.net.xml"
 ROUTE_FILE = "corridor.rou.xml"
 PLAIN_FILES = ("corridor.nod.xml", "corridor.edg.xml", "corridor.con.xml")
+PLAIN_TAGS = ("nodes", "edges", "connections")
 AV_SPEED = 45.0
 """Speed limit of the AV lane, the acceleration lanes and the ramps [m/s] (above v_max)."""
 GENERAL_SPEED = 33.33
@@ -396,32 +395,18 @@ def _plain_xml(spec: CorridorSpec) -> tuple[list[str], list[str], list[str]]:
     return nodes, edge_rows, cons
 
 
-_HEADER = re.compile(r"<!-- generated on .*?-->\n", re.DOTALL)
-
-
 def build(folder: str | Path, spec: CorridorSpec) -> Path:
     """Write the plain XML (``corridor.nod/edg/con.xml``) into ``folder`` and build
     ``corridor.net.xml`` with netconvert (internal junction lanes on); return its path.
 
     netconvert's header comment (date, paths) is replaced, so a spec always gives the same bytes.
     """
-    import sumolib
-
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, tag, rows in zip(PLAIN_FILES, ("nodes", "edges", "connections"), _plain_xml(spec), strict=True):
-        text = f'<?xml version="1.0" encoding="UTF-8"?>\n<{tag}>\n' + "\n".join(f"    {r}" for r in rows)
-        (folder / name).write_text(text + f"\n</{tag}>\n", encoding="utf-8")
-    net = folder / NET_FILE
-    cmd = [sumolib.checkBinary("netconvert"), "-n", PLAIN_FILES[0], "-e", PLAIN_FILES[1], "-x", PLAIN_FILES[2]]
-    cmd += ["-o", NET_FILE, "--no-turnarounds", "true", "--offset.disable-normalization", "true"]
-    cmd += ["--geometry.remove", "false", "--no-warnings", "true"]
-    proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, check=False)
-    if proc.returncode != 0 or not net.exists():
-        raise NetconvertError(f"netconvert failed (exit {proc.returncode}): {proc.stderr.strip()}")
-    text = net.read_text(encoding="utf-8")
-    net.write_text(_HEADER.sub("<!-- built by sumo_hov.corridors with netconvert -->\n", text, count=1), "utf-8")
-    return net
+    tables = zip(PLAIN_TAGS, _plain_xml(spec), strict=True)
+    elements = [plain_element(tag, [f"    {row}" for row in rows]) for tag, rows in tables]
+    write_plain_files(folder, PLAIN_FILES, elements)
+    header = "<!-- built by sumo_hov.corridors with netconvert -->"
+    return run_netconvert(folder, PLAIN_FILES, NET_FILE, header, internal_links=True)
 
 
 # --- demand --------------------------------------------------------------------------------

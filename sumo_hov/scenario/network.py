@@ -17,16 +17,19 @@ general lanes admit every road class except AVs.
 
 from __future__ import annotations
 
-import re
-import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
-from sumo_hov.files import exit_status
 from sumo_hov.scenario.config import Geometry
 from sumo_hov.scenario.ids import AV_CLASS, DOWN, GENERAL_CLASSES, MERGE, RAMP, UP
+from sumo_hov.sumo.netconvert import (  # noqa: F401 - NetconvertError: build_network raises it, callers import it here
+    NetconvertError,
+    plain_element,
+    run_netconvert,
+    write_plain_files,
+)
 
 if TYPE_CHECKING:
     from sumo_hov.control.geometry import MergeSite
@@ -34,10 +37,6 @@ if TYPE_CHECKING:
 
 LANE_SPEED = 70.0
 """Speed limit of the AV lane and ramp [m/s]; the AVs' own v_max (vType maxSpeed) binds."""
-
-
-class NetconvertError(RuntimeError):
-    """netconvert failed; the message carries its stderr."""
 
 
 @dataclass(frozen=True)
@@ -96,7 +95,7 @@ def nodes_xml(spec: NetworkSpec) -> str:
         ("ramp_start", -spec.ramp_length, ramp_y),
     ]
     rows = [f'    <node id="{n}" x="{_fmt(x)}" y="{_fmt(y)}" type="priority"/>' for n, x, y in nodes]
-    return "<nodes>\n" + "\n".join(rows) + "\n</nodes>\n"
+    return plain_element("nodes", rows)
 
 
 def _lanes(n_general: int, extra: list[str]) -> list[str]:
@@ -122,7 +121,7 @@ def edges_xml(spec: NetworkSpec) -> str:
         )
         rows += [f'        <lane index="{i}" {attrs}/>' for i, attrs in enumerate(lanes)]
         rows.append("    </edge>")
-    return "<edges>\n" + "\n".join(rows) + "\n</edges>\n"
+    return plain_element("edges", rows)
 
 
 def connections_xml(spec: NetworkSpec) -> str:
@@ -131,7 +130,7 @@ def connections_xml(spec: NetworkSpec) -> str:
         rows.append(f'    <connection from="{UP}" to="{MERGE}" fromLane="{i}" toLane="{i}"/>')
         rows.append(f'    <connection from="{MERGE}" to="{DOWN}" fromLane="{i}" toLane="{i}"/>')
     rows.append(f'    <connection from="{RAMP}" to="{MERGE}" fromLane="0" toLane="{spec.accel_lane}"/>')
-    return "<connections>\n" + "\n".join(rows) + "\n</connections>\n"
+    return plain_element("connections", rows)
 
 
 PLAIN_FILES = ("hov.nod.xml", "hov.edg.xml", "hov.con.xml")
@@ -140,23 +139,7 @@ NET_FILE = "hov.net.xml"
 
 def write_plain_xml(spec: NetworkSpec, folder: Path) -> list[Path]:
     """Write the plain-XML sources of the network into ``folder``."""
-    folder.mkdir(parents=True, exist_ok=True)
-    texts = (nodes_xml(spec), edges_xml(spec), connections_xml(spec))
-    paths = []
-    for name, text in zip(PLAIN_FILES, texts, strict=True):
-        path = folder / name
-        path.write_text('<?xml version="1.0" encoding="UTF-8"?>\n' + text, encoding="utf-8")
-        paths.append(path)
-    return paths
-
-
-def _netconvert_binary() -> str:
-    import sumolib
-
-    return sumolib.checkBinary("netconvert")
-
-
-_HEADER = re.compile(r"<!-- generated on .*?-->\n", re.DOTALL)
+    return write_plain_files(folder, PLAIN_FILES, (nodes_xml(spec), edges_xml(spec), connections_xml(spec)))
 
 
 def build_network(spec: NetworkSpec, folder: Path) -> Path:
@@ -166,27 +149,9 @@ def build_network(spec: NetworkSpec, folder: Path) -> Path:
     that building the same spec twice gives byte-identical files.
     """
     folder = Path(folder)
-    nod, edg, con = write_plain_xml(spec, folder)
-    net = folder / NET_FILE
-    cmd = [
-        _netconvert_binary(),
-        "--node-files", nod.name, "--edge-files", edg.name, "--connection-files", con.name,
-        "--output-file", net.name,
-        "--no-internal-links", "true", "--no-turnarounds", "true",
-        "--offset.disable-normalization", "true", "--geometry.remove", "false",
-        "--no-warnings", "true",
-    ]  # fmt: skip
-    try:
-        proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, check=False)
-    except OSError as err:
-        raise NetconvertError(f"netconvert could not be started: {err}") from err
-    if proc.returncode != 0 or not net.exists():
-        raise NetconvertError(f"netconvert failed ({exit_status(proc.returncode)}): {proc.stderr.strip()}")
-    text = net.read_text(encoding="utf-8")
-    sources = ", ".join(PLAIN_FILES)
-    header = f"<!-- built by sumo-hov from {quoteattr(sources)[1:-1]} with netconvert -->\n"
-    net.write_text(_HEADER.sub(header, text, count=1), encoding="utf-8")
-    return net
+    write_plain_xml(spec, folder)
+    header = f"<!-- built by sumo-hov from {quoteattr(', '.join(PLAIN_FILES))[1:-1]} with netconvert -->"
+    return run_netconvert(folder, PLAIN_FILES, NET_FILE, header, internal_links=False)
 
 
 SHIPPED: dict[str, Geometry] = {"default": Geometry()}

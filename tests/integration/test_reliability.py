@@ -7,7 +7,7 @@ import pytest
 from sumo_hov.cli.app import main
 from sumo_hov.experiments.runner import INCOMPLETE, RESULT, load_result
 from sumo_hov.files import IncompleteRunError
-from sumo_hov.scenario import network
+from sumo_hov.sumo import netconvert as network
 
 SCENARIO_CASES = {
     "string_for_float": ('t_v = "fast"', "model.t_v"),
