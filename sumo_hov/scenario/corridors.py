@@ -58,6 +58,7 @@ import numpy as np
 from sumo_hov.model.kinematics import equilibrium_spacing
 from sumo_hov.model.params import ModelParams
 from sumo_hov.scenario.config import Demand
+from sumo_hov.scenario.demand import av_vtype, insertion, platoon_schedule, poisson_arrivals
 from sumo_hov.scenario.ids import AV_CLASS, GENERAL_CLASSES
 from sumo_hov.sumo.netconvert import plain_element, run_netconvert, write_plain_files
 
@@ -420,15 +421,13 @@ def _rng(seed: int, stream: str, k: int = 0) -> np.random.Generator:
 
 
 def _poisson(duration: float, veh_h: float, rng: np.random.Generator, min_gap_s: float = 0.0) -> np.ndarray:
-    """Arrival times in [0, duration): exponential gaps of mean 3600/veh_h, each at least ``min_gap_s``."""
+    """Arrival times in [0, duration) at ``veh_h`` [veh/h], each gap at least ``min_gap_s``."""
     if veh_h <= 0:
         return np.empty(0)
     mean = 3600.0 / veh_h
     if min_gap_s >= mean:
         raise ValueError(f"{veh_h} veh/h needs gaps below the minimum headway {min_gap_s:.3f} s")
-    n = int(duration / mean + 10 * math.sqrt(duration / mean + 1) + 10)
-    times = np.cumsum(min_gap_s + rng.exponential(mean - min_gap_s, size=n)) - min_gap_s
-    return times[times < duration]
+    return poisson_arrivals(duration, mean, rng, min_gap_s)
 
 
 def write_routes(
@@ -465,7 +464,6 @@ def write_routes(
 
     ``step_length`` must be the run's (the exact placement of the mainline AVs depends on it).
     """
-    from sumo_hov.scenario.demand import insertion, platoon_schedule
 
     p = params or ModelParams()
     folder = Path(folder)
@@ -499,15 +497,11 @@ def write_routes(
         first = [e.id for e in edges].index("entry_main")
         routes["entry"] = " ".join(["entry_ramp"] + [e.id for e in edges[first:]])
 
-    vtype = (
-        f'vClass="{AV_CLASS}" length="{p.vehicle_length:g}" minGap="{p.min_gap:g}" maxSpeed="{p.v_max:g}" '
-        f'accel="{p.a_max:g}" decel="{p.d_max:g}" sigma="0" speedFactor="1"'
-    )
     head = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         "<routes>",
-        f'    <vType id="{AV_TYPE}" {vtype} color="0,160,255"/>',
-        f'    <vType id="{RAMP_TYPE}" {vtype} color="255,140,0"/>',
+        av_vtype(AV_TYPE, p, driver_attrs=False, color="0,160,255"),
+        av_vtype(RAMP_TYPE, p, driver_attrs=False, color="255,140,0"),
         f'    <vType id="{HDV_TYPE}" vClass="passenger" color="180,180,180"/>',
         *(f'    <route id="{name}" edges="{e}"/>' for name, e in routes.items()),
     ]

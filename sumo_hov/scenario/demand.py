@@ -110,14 +110,28 @@ def platoon_schedule(duration: float, demand: Demand, p: ModelParams, rng: np.ra
     return PlatoonSchedule(np.asarray(times), np.asarray(platoons, dtype=int))
 
 
+def poisson_arrivals(
+    duration: float, mean_gap_s: float, rng: np.random.Generator, min_gap_s: float = 0.0
+) -> np.ndarray:
+    """Arrival times in [0, duration) of a Poisson stream: gaps of mean ``mean_gap_s`` [s], each
+    at least ``min_gap_s`` [s] (an exponential shifted by it; 0: plain Poisson).
+
+    The gaps are drawn in one call, ten standard deviations more than the expected number, so
+    that a stream always reaches ``duration``; the first ones drawn are the same whatever that
+    number is.
+    """
+    expected = duration / mean_gap_s
+    n = int(expected + 10 * math.sqrt(expected + 1) + 10)
+    times = np.cumsum(min_gap_s + rng.exponential(mean_gap_s - min_gap_s, size=n)) - min_gap_s
+    return times[times < duration]
+
+
 def ramp_arrivals(duration: float, veh_per_h: float, rng: np.random.Generator) -> np.ndarray:
     """Poisson arrival times of ramp vehicles at the back of the queue (finite demand)."""
     if veh_per_h <= 0:
         return np.empty(0)
-    rate = veh_per_h / 3600.0
-    n = int(rate * duration + 10 * math.sqrt(rate * duration + 1) + 10)
-    times = np.cumsum(rng.exponential(1.0 / rate, size=n))
-    return times[times < duration]
+    # the mean gap spelled as the inverse of the rate: its float is that of every earlier run's draws
+    return poisson_arrivals(duration, 1.0 / (veh_per_h / 3600.0), rng)
 
 
 def insertion(times: np.ndarray, step: float, base_pos: float, v_max: float) -> tuple[np.ndarray, np.ndarray]:
@@ -134,11 +148,18 @@ def insertion(times: np.ndarray, step: float, base_pos: float, v_max: float) -> 
     return seen - step, base_pos + v_max * (seen - times)
 
 
-def _vtype(type_id: str, vclass: str, p: ModelParams, **extra: str) -> str:
+def av_vtype(type_id: str, p: ModelParams, driver_attrs: bool = True, **extra: str) -> str:
+    """A route file's ``<vType>`` line of an AV class with the model's length, gap and limits.
+
+    ``driver_attrs`` also pins what SUMO's own driver model reads (emergencyDecel, speedDev,
+    tau = h; the generated scenario's baselines let SUMO drive the AVs); without, SUMO's
+    defaults stay (the corridors). ``extra`` adds or overrides attributes.
+    """
     attrs = {
-        "id": type_id, "vClass": vclass, "length": f"{p.vehicle_length:g}", "minGap": f"{p.min_gap:g}",
+        "id": type_id, "vClass": AV_CLASS, "length": f"{p.vehicle_length:g}", "minGap": f"{p.min_gap:g}",
         "maxSpeed": f"{p.v_max:.6g}", "accel": f"{p.a_max:g}", "decel": f"{p.d_max:g}",
-        "emergencyDecel": "9", "sigma": "0", "speedFactor": "1", "speedDev": "0", "tau": f"{p.h:g}",
+        **({"emergencyDecel": "9"} if driver_attrs else {}), "sigma": "0", "speedFactor": "1",
+        **({"speedDev": "0", "tau": f"{p.h:g}"} if driver_attrs else {}),
     }  # fmt: skip
     attrs.update(extra)
     return "    <vType " + " ".join(f'{k}="{v}"' for k, v in attrs.items()) + "/>"
@@ -163,8 +184,8 @@ def routes_xml(
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         "<routes>",
-        _vtype(AV_TYPE, AV_CLASS, p, color="0,160,255", **av_extra),
-        _vtype(RAMP_TYPE, AV_CLASS, p, color="255,140,0", **av_extra),
+        av_vtype(AV_TYPE, p, color="0,160,255", **av_extra),
+        av_vtype(RAMP_TYPE, p, color="255,140,0", **av_extra),
         '    <vType id="car" vClass="passenger" color="180,180,180"/>',
         f'    <route id="{MAIN_ROUTE}" edges="{UP} {MERGE} {DOWN}"/>',
         f'    <route id="{RAMP_ROUTE}" edges="{RAMP} {MERGE} {DOWN}"/>',

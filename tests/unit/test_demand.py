@@ -6,12 +6,14 @@ import pytest
 from sumo_hov.model.params import ModelParams
 from sumo_hov.scenario.config import Demand
 from sumo_hov.scenario.demand import (
+    av_vtype,
     expected_flow,
     insertion,
     mean_n_gap,
     mean_separation_factor,
     n_gap,
     platoon_schedule,
+    poisson_arrivals,
     ramp_arrivals,
     separation_factor,
     streams,
@@ -89,3 +91,24 @@ def test_ramp_arrivals_are_poisson_at_the_requested_rate():
     arrivals = ramp_arrivals(360_000.0, 300.0, np.random.default_rng(0))
     assert arrivals.size / 100.0 == pytest.approx(300.0, rel=0.03)
     assert ramp_arrivals(100.0, 0.0, np.random.default_rng(0)).size == 0
+
+
+def test_poisson_gaps_never_fall_below_the_minimum_and_keep_the_mean():
+    times = poisson_arrivals(360_000.0, 8.0, np.random.default_rng(1), min_gap_s=2.5)
+    gaps = np.diff(times)
+    assert times[0] >= 0.0 and times[-1] < 360_000.0
+    assert gaps.min() >= 2.5 - 1e-9
+    assert gaps.mean() == pytest.approx(8.0, rel=0.02)
+
+
+def test_ramp_arrivals_are_the_plain_poisson_stream_of_the_same_draws():
+    direct = poisson_arrivals(900.0, 1.0 / (400.0 / 3600.0), np.random.default_rng(4))
+    assert np.array_equal(ramp_arrivals(900.0, 400.0, np.random.default_rng(4)), direct)
+
+
+def test_a_corridor_vtype_leaves_sumos_driver_defaults_and_a_scenario_vtype_pins_them():
+    pinned = av_vtype("cav", P, color="1,2,3")
+    plain = av_vtype("cav", P, driver_attrs=False, color="1,2,3")
+    for attr in ("emergencyDecel=", "speedDev=", f'tau="{P.h:g}"'):
+        assert attr in pinned and attr not in plain
+    assert plain.startswith('    <vType id="cav" vClass=') and plain.endswith('speedFactor="1" color="1,2,3"/>')
