@@ -38,8 +38,8 @@ from sumo_hov.scenario import corridors
 CHILD = r"""
 import json, sys, time, warnings
 import libsumo
-from sumo_hov import corridors
-from sumo_hov.corridors import CorridorSpec
+from sumo_hov.scenario import corridors
+from sumo_hov.scenario.corridors import CorridorSpec
 mode, folder, duration, ramps = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
 spec = CorridorSpec(ramps=ramps)
 libsumo.start(["sumo", *corridors.sumo_args(folder, duration)])
