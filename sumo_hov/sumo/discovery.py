@@ -4,17 +4,23 @@ Describing an on-ramp by hand means looking up its lane IDs, putting x = 0 on th
 of the AV lane, listing the acceleration lanes twice and checking L against the lengths
 netconvert gave the lanes. :func:`find_sites` reads all of that from a ``.net.xml``:
 
-    from sumo_hov.discovery import describe, find_sites
+    from sumo_hov.plugin import describe, find_sites
 
     specs = find_sites("corridor.net.xml", av_lanes, ramp_types=("cav_ramp",))
     print(describe(specs, "corridor.net.xml", av_lanes))
     ctrl = attach(libsumo, av_lanes, specs, av_types=("cav",))
 
 It works on the network file alone (sumolib, no simulation): the site resolution of
-:mod:`sumo_hov.sumo.sites` runs on the file through :class:`SumolibQueries`, so a spec found here
-resolves to the same geometry as ``attach`` computes on the running simulation, and every
-error ``attach`` would raise is raised here already. ``sumo-hov sites NET --av-lanes ...``
-prints the same from the command line.
+:mod:`sumo_hov.sumo.sites` runs on the file through :class:`~sumo_hov.sumo.netfile.SumolibQueries`,
+so a spec found here resolves to the same geometry as ``attach`` computes on the running
+simulation, and every error ``attach`` would raise is raised here already.
+``sumo-hov sites NET --av-lanes ...`` prints the same from the command line.
+
+An acceleration lane is a lane on an edge of the AV lane, next to it (lane index ±1), that
+admits a vehicle class the AV lane admits, and that starts there: it is reached from a normal
+lane of an edge that is neither an edge of the AV lane nor an edge feeding the AV lane's first
+lane (the ramp). Acceleration lanes that continue it on the following edges of the AV lane
+(reached from it, next to the AV lane there) belong to the same site.
 """
 
 from __future__ import annotations
@@ -23,9 +29,9 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from sumo_hov.control.geometry import MergeSite, SiteError
+from sumo_hov.sumo.netfile import SumolibQueries, load_net
 from sumo_hov.sumo.queries import NetworkQueries
 from sumo_hov.sumo.sites import SiteSpec, av_path_offsets, resolve_site, resolve_sites
 
@@ -38,77 +44,6 @@ speeds whatever the lane's limit; SUMO drives it there before its release)."""
 
 _EPS = 1e-6
 """[m] Tolerance of the region checks (as in :func:`sumo_hov.sumo.sites._check_region_covered`)."""
-
-
-def load_net(net):
-    """A ``sumolib.net.Net`` with its junction internal lanes, from a ``Net`` or a path.
-
-    Raises:
-        FileNotFoundError: no file at the path.
-        SiteError: the file is not a SUMO network.
-    """
-    if not isinstance(net, str | Path):
-        return net
-    import sumolib
-
-    path = Path(net)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
-    try:
-        loaded = sumolib.net.readNet(str(path), withInternal=True)
-    except Exception as err:  # noqa: BLE001 - lxml and sax raise unrelated types
-        reason = " ".join(str(err).split()[:20])
-        raise SiteError(f"{path}: not a readable SUMO network ({type(err).__name__}: {reason})") from None
-    if not loaded.getEdges():
-        raise SiteError(f"{path}: not a SUMO network (no edges)")
-    return loaded
-
-
-class SumolibQueries(NetworkQueries):
-    """The network queries of site resolution (:class:`sumo_hov.sumo.queries.NetworkQueries`) on a
-    ``sumolib`` network read with its internal lanes, instead of a running simulation."""
-
-    def __init__(self, net):
-        super().__init__(None)
-        self.net = load_net(net)
-
-    def lane(self, lane_id: str):
-        """The sumolib lane, or None if the network has no such lane."""
-        try:
-            return self.net.getLane(lane_id)
-        except (KeyError, ValueError, IndexError):
-            return None
-
-    def lane_length(self, lane: str) -> float | None:
-        found = self.lane(lane)
-        return None if found is None else float(found.getLength())
-
-    def lane_edge(self, lane: str) -> str:
-        return self.net.getLane(lane).getEdge().getID()
-
-    def lane_max_speed(self, lane: str) -> float:
-        return float(self.net.getLane(lane).getSpeed())
-
-    def internal_lanes(self, lane: str, target: str) -> list[str] | None:
-        source = self.lane(lane)
-        if source is None:
-            return None
-        for conn in source.getOutgoing():
-            if conn.getToLane().getID() != target:
-                continue
-            chain, via = [], conn.getViaLaneID()
-            while via and via.startswith(":") and via != target and len(chain) < 10:
-                internal = self.lane(via)
-                if internal is None:
-                    raise SiteError(
-                        f"junction lane {via!r} (from {lane!r} to {target!r}) is not in the network: "
-                        "read it with sumolib.net.readNet(path, withInternal=True)"
-                    )
-                chain.append(via)  # an internal lane leads on through a single connection
-                outgoing = internal.getOutgoing()
-                via = (outgoing[0].getViaLaneID() or outgoing[0].getToLane().getID()) if outgoing else ""
-            return chain
-        return None
 
 
 @dataclass
@@ -147,7 +82,8 @@ def _av_path(queries: SumolibQueries, av_lanes: Sequence[str]) -> list:
 
 
 def _scan(av: list) -> list[_Found]:
-    """The acceleration lanes beside the AV lane, grouped into sites, upstream to downstream."""
+    """The acceleration lanes beside the AV lane (as the module doc defines them), grouped into
+    sites, upstream to downstream."""
     av_edges = {lane.getEdge().getID() for lane in av}
     mainline = av_edges | {src.getEdge().getID() for src in _normal_incoming(av[0])}  # feeds the AV lane
     found: list[_Found] = []
@@ -239,7 +175,10 @@ def region_length(site: MergeSite, net) -> float:
     """The longest L the acceleration lane(s) of a resolved site can hold: the union of the
     spans of its acceleration lanes (x from the AV lane beside each) and of the junction lanes
     between them (each right after the lane before it), from x = 0 up to the first gap, as
-    :func:`sumo_hov.sumo.sites._check_region_covered` checks it."""
+    :func:`sumo_hov.sumo.sites._check_region_covered` checks it.
+
+    If the junction lane between two acceleration lanes is shorter than the AV lane's junction
+    lane beside it, the next acceleration lane starts after a gap, and L ends there."""
     queries = net if isinstance(net, NetworkQueries) else SumolibQueries(net)
     first = min(site.ramp_lanes[lane] for lane in site.accel_lanes)
     spans = sorted(
@@ -264,28 +203,19 @@ def find_sites(
     ramp_types: Sequence[str] = ("ramp_av",),
     merge_length: float | Mapping[str, float] | None = None,
 ) -> list[SiteSpec]:
-    """A :class:`SiteSpec` for every on-ramp that joins the AV lane through an acceleration lane.
-
-    An acceleration lane is a lane on an edge of the AV lane, next to it (lane index ±1), that
-    admits a vehicle class the AV lane admits, and that starts there: it is reached from a
-    normal lane of an edge that is neither an edge of the AV lane nor an edge feeding the AV
-    lane's first lane (the ramp). Acceleration lanes that continue it on the following edges of
-    the AV lane (reached from it, next to the AV lane there) belong to the same site.
+    """A :class:`SiteSpec` for every on-ramp that joins the AV lane through an acceleration lane
+    (the module doc says which lanes are).
 
     For each site: ``ramp_lanes`` are the ramp's normal lanes from the lane of x_g to the first
     acceleration lane, then the acceleration lanes (the junction internal lanes between them
     are found by :func:`sumo_hov.sumo.sites.resolve_sites`); x = 0 is the start of the first
     acceleration lane (``merge_start`` = the AV lane beside it at 0.0); x_g = ``hold_x`` is
     measured backwards along the ramp path from there, junction lanes included. L is the
-    usable length of the acceleration lane(s) in the network (after netconvert): the
-    acceleration lanes' spans, each at the x of the AV lane beside it, and the junction lane
-    between two of them with its own length right after the lane before it, up to the first
-    gap (if that junction lane is shorter than the AV lane's junction lane beside it, the
-    next acceleration lane starts after a gap, and L ends there; see :func:`region_length`;
-    this is how ``resolve_sites`` checks that [0, L] is covered). A given ``merge_length``
-    (one value, or one per site name) is used instead and must fit in that length. Sites are
-    named by the ramp's edge ID (the edge leading onto the acceleration lane) and sorted by
-    position along the AV lane.
+    usable length of the acceleration lane(s) in the network (after netconvert, as
+    ``resolve_sites`` checks that [0, L] is covered: :func:`region_length`). A given
+    ``merge_length`` (one value, or one per site name) is used instead and must fit in that
+    length. Sites are named by the ramp's edge ID (the edge leading onto the acceleration lane)
+    and sorted by position along the AV lane.
 
     Args:
         net: a ``sumolib.net.Net`` read with ``withInternal=True``, or a ``.net.xml`` path.
@@ -308,8 +238,17 @@ def find_sites(
         raise SiteError("ramp_types is empty")
     av = _av_path(queries, av_lanes)
     offsets = av_path_offsets(queries, [lane.getID() for lane in av])
-    av_edges = {lane.getEdge().getID() for lane in av}
+    search = _Search(queries, offsets, {lane.getEdge().getID() for lane in av}, hold_x, tuple(ramp_types))
     found = _scan(av)
+    names = _site_names(found, merge_length)
+    wanted = merge_length.get if isinstance(merge_length, Mapping) else lambda _: merge_length
+    specs = [search.site_spec(name, site, wanted(name)) for name, site in zip(names, found, strict=True)]
+    return [spec for _, _, spec in sorted(specs, key=lambda item: item[:2])]
+
+
+def _site_names(found: list[_Found], merge_length: float | Mapping[str, float] | None) -> list[str]:
+    """Each site's name: its ramp's edge ID, with its first acceleration lane where one ramp
+    edge leads onto two sites; every name ``merge_length`` gives must be one of them."""
     names = [site.ramp.getEdge().getID() for site in found]
     names = [
         name if names.count(name) == 1 else f"{name}@{site.accel[0].getID()}"  # one ramp edge, two sites
@@ -319,16 +258,30 @@ def find_sites(
         unknown = sorted(set(merge_length) - set(names))
         if unknown:
             raise SiteError(f"merge_length: no site named {', '.join(map(repr, unknown))} (found: {', '.join(names)})")
-    specs = []
-    for name, site in zip(names, found, strict=True):
-        ramp = _walk_ramp(queries, site, av_edges, hold_x)
+    return names
+
+
+@dataclass(frozen=True)
+class _Search:
+    """What every site of one :func:`find_sites` call shares: the network and the AV lane."""
+
+    queries: SumolibQueries
+    offsets: Mapping[str, float]
+    """s of the start of each lane along the AV lane (:func:`sumo_hov.sumo.sites.av_path_offsets`)."""
+    av_edges: set[str]
+    hold_x: float
+    ramp_types: tuple[str, ...]
+
+    def site_spec(self, name: str, site: _Found, wanted: float | None) -> tuple[float, str, SiteSpec]:
+        """The site's spec, with L the acceleration lanes' usable length or ``wanted``, after every
+        check of ``attach`` on the file; first the s of its x = 0 and its name (to sort by)."""
+        ramp = _walk_ramp(self.queries, site, self.av_edges, self.hold_x)
         accel = [lane.getID() for lane in site.accel]
         spec = SiteSpec(
             name, ramp_lanes=ramp + accel[1:], accel_lanes=accel, merge_start=(site.beside[0].getID(), 0.0),
-            merge_length=_EPS, hold_x=hold_x, ramp_types=tuple(ramp_types),
+            merge_length=_EPS, hold_x=self.hold_x, ramp_types=self.ramp_types,
         )  # fmt: skip
-        usable = region_length(resolve_site(queries, spec, offsets), queries)
-        wanted = merge_length.get(name) if isinstance(merge_length, Mapping) else merge_length
+        usable = region_length(resolve_site(self.queries, spec, self.offsets), self.queries)
         if wanted is not None and not 0.0 < wanted <= usable + _EPS:
             raise SiteError(
                 f"site {name!r}: merge_length {wanted:g} m does not fit: the acceleration lane(s) "
@@ -336,9 +289,8 @@ def find_sites(
             )
         length = round(usable, 6) if wanted is None else float(wanted)  # [m]: no float noise in the spec
         spec = dataclasses.replace(spec, merge_length=length)
-        resolved = resolve_site(queries, spec, offsets)  # every check of attach, on the file
-        specs.append((resolved.s0, name, spec))
-    return [spec for _, _, spec in sorted(specs, key=lambda item: item[:2])]
+        resolved = resolve_site(self.queries, spec, self.offsets)  # every check of attach, on the file
+        return resolved.s0, name, spec
 
 
 def spec_to_dict(spec: SiteSpec) -> dict:
