@@ -16,6 +16,9 @@ on it and refuses to go on if it meets one of another type. Vehicles that are no
 are left to SUMO. Ramp vehicles (a site's ``ramp_types``) come from your own demand: they
 drive to the hold point under SUMO, stop there, and are released and merged by the
 controller one at a time per site.
+
+``find_sites(net, av_lanes, ...)`` reads the SiteSpecs of a network's on-ramps from its
+``.net.xml`` and ``describe`` shows their resolved geometry (:mod:`sumo_hov.sumo.discovery`).
 """
 
 from __future__ import annotations
@@ -28,10 +31,22 @@ from sumo_hov.control.controller import ControlError, HovController
 from sumo_hov.control.geometry import MergeSite, SiteError
 from sumo_hov.model.merge import open_lane_releases, predict_arrival
 from sumo_hov.model.params import Comms, ModelParams
+from sumo_hov.sumo.discovery import describe, find_sites
 from sumo_hov.sumo.session import Session
 from sumo_hov.sumo.sites import SiteSpec, check_ids, check_number, resolve_sites
 
-__all__ = ["Comms", "ControlError", "SiteError", "SiteSpec", "SiteWarning", "MergeSite", "HovController", "attach"]
+__all__ = [
+    "Comms",
+    "ControlError",
+    "SiteError",
+    "SiteSpec",
+    "SiteWarning",
+    "MergeSite",
+    "HovController",
+    "attach",
+    "describe",
+    "find_sites",
+]
 
 
 def attach(
@@ -73,18 +88,34 @@ def attach(
             upstream to release onto an empty lane.
     """
     session = Session.attach(api, backend)
+    params = _check_arguments(params, comms, seed, av_types, handback_distance)
+    step = _decision_step(session.step_length(), decision_interval, comms)
+    resolved = _resolve(api, session, av_lanes, sites, av_types, params)
+    ctrl = HovController(session, resolved, params, step, decision_interval, av_types=_driven_types(av_types, sites),
+                         handback_distance=handback_distance, comms=comms, comms_seed=seed)  # fmt: skip
+    _warn_speed_limits(ctrl, params)
+    return ctrl
+
+
+def _check_arguments(params: ModelParams | None, comms: Comms | None, seed: int, av_types: Sequence[str],
+                     handback_distance: float) -> ModelParams:  # fmt: skip
+    """The arguments of :func:`attach` that need no simulation; the model parameters to use."""
     if params is not None and not isinstance(params, ModelParams):
         raise SiteError(f"params: expected a ModelParams, got {type(params).__name__}")
     if comms is not None and not isinstance(comms, Comms):
         raise SiteError(f"comms: expected a sumo_hov.model.params.Comms, got {type(comms).__name__}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SiteError(f"seed: expected a whole number >= 0, got {seed!r}"[:120])
-    params = params or ModelParams()
     check_ids(av_types, "av_types")
     check_number(handback_distance, "handback_distance")
     if handback_distance < 0:
         raise SiteError(f"handback_distance: must be >= 0, got {handback_distance}")
-    step = session.step_length()
+    return params or ModelParams()
+
+
+def _decision_step(step: float, decision_interval: float, comms: Comms | None) -> float:
+    """SUMO's step length ``step`` [s], after checking that the decision interval and the
+    communication delay are whole multiples of it (decisions and messages fall on steps)."""
     ratio = check_number(decision_interval, "decision_interval", positive=True) / step
     if not math.isfinite(ratio):  # finite, but so large that it overflows in steps
         raise SiteError(f"decision_interval: {decision_interval} s is too large for SUMO's step ({step} s)")
@@ -92,10 +123,16 @@ def attach(
         raise SiteError(f"decision_interval: {decision_interval} s must be a whole multiple of SUMO's step ({step} s)")
     if comms is not None and abs(comms.delay / step - round(comms.delay / step)) > 1e-9:
         raise SiteError(f"comms.delay: {comms.delay} s must be a whole multiple of SUMO's step ({step} s)")
+    return step
+
+
+def _resolve(api, session: Session, av_lanes: Sequence[str], sites: Sequence[SiteSpec], av_types: Sequence[str],
+             params: ModelParams) -> list[MergeSite]:  # fmt: skip
+    """The sites resolved on the running network, after the checks of the simulation's vTypes
+    and options; warns of a site that sees too little of the AV lane upstream."""
     resolved = resolve_sites(api, av_lanes, sites)
-    ramp_types = tuple(t for spec in sites for t in spec.ramp_types)
     check_types(session.vehicle_types(), av_types, sites)
-    check_options(session)
+    check_options(session, stacklevel=4)
     for site in resolved:
         if not open_lane_releases(site.upstream_end, site.hold_x, params):
             warnings.warn(
@@ -104,19 +141,19 @@ def attach(
                 "empty lane "
                 "(docs/MODEL.md, decision 21): list AV lanes further upstream",
                 SiteWarning,
-                stacklevel=2,
+                stacklevel=3,  # attach's caller
             )
-    ctrl = HovController(
-        session,
-        resolved,
-        params,
-        step,
-        decision_interval,
-        av_types=tuple(av_types) + ramp_types,
-        handback_distance=handback_distance,
-        comms=comms,
-        comms_seed=seed,
-    )
+    return resolved
+
+
+def _driven_types(av_types: Sequence[str], sites: Sequence[SiteSpec]) -> tuple[str, ...]:
+    """The vTypes the controller drives: the mainline AVs', then every site's ramp types."""
+    return tuple(av_types) + tuple(t for spec in sites for t in spec.ramp_types)
+
+
+def _warn_speed_limits(ctrl: HovController, params: ModelParams) -> None:
+    """Warns of each site whose ramp speed limits bind on the way from x_g to x = 0 (Eq. 10c's
+    free profile no longer holds; the release rule predicts with the limited one)."""
     for logic in ctrl.sites:
         if logic.limits is not None:
             site = logic.site
@@ -135,9 +172,8 @@ def attach(
                     else ""
                 ),
                 SiteWarning,
-                stacklevel=2,
+                stacklevel=3,  # attach's caller
             )
-    return ctrl
 
 
 SAFE_ENTRY_SPEED = 15.0
@@ -167,9 +203,10 @@ def check_types(loaded: Sequence[str], av_types: Sequence[str], sites: Sequence[
         raise SiteError(f"vType(s) {', '.join(sorted(overlap))} are named both as AV types and as ramp types")
 
 
-def check_options(session: Session) -> None:
+def check_options(session: Session, stacklevel: int = 3) -> None:
     """SUMO options the controller needs: ballistic steps (an error); no teleports (a warning:
-    a teleport of a controlled vehicle stops the run)."""
+    a teleport of a controlled vehicle stops the run; ``stacklevel`` as for ``warnings.warn``,
+    from here)."""
     if session.option("step-method.ballistic").lower() not in ("true", "1"):
         raise SiteError("SUMO runs with Euler steps: start it with --step-method.ballistic true (docs/PLUGIN.md)")
     try:
@@ -182,5 +219,5 @@ def check_options(session: Session) -> None:
             "teleported onto the AV lane and the controller would stop with an error; start SUMO with "
             "--time-to-teleport -1",
             SiteWarning,
-            stacklevel=3,
+            stacklevel=stacklevel,
         )
