@@ -115,7 +115,7 @@ class Scenario:
             )
         m, g = self.model, self.geometry
         # the release rule (Eqs. 8-11) must see b where T_b exceeds T_m + D/v + h + T_v
-        from sumo_hov.model.merge import hold_time  # Eq. (10c); merge imports this module
+        from sumo_hov.model.merge import hold_time  # Eq. (10c); here, so the CLI starts without numpy
 
         t_m = hold_time(g.hold_x, m)
         needed = m.v_max * (t_m + m.h + m.t_v) + m.D

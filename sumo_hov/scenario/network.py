@@ -19,21 +19,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 from xml.sax.saxutils import quoteattr
 
+from sumo_hov.control.geometry import MergeSite
 from sumo_hov.scenario.config import Geometry
-from sumo_hov.scenario.ids import AV_CLASS, DOWN, GENERAL_CLASSES, MERGE, RAMP, UP
+from sumo_hov.scenario.ids import AV_CLASS, DOWN, GENERAL_CLASSES, MERGE, RAMP, RAMP_ROUTE, RAMP_TYPE, UP
 from sumo_hov.sumo.netconvert import (  # noqa: F401 - NetconvertError: build_network raises it, callers import it here
     NetconvertError,
     plain_element,
     run_netconvert,
     write_plain_files,
 )
-
-if TYPE_CHECKING:
-    from sumo_hov.control.geometry import MergeSite
-
 
 LANE_SPEED = 70.0
 """Speed limit of the AV lane and ramp [m/s]; the AVs' own v_max (vType maxSpeed) binds."""
@@ -165,9 +161,6 @@ def regenerate(folder: Path) -> list[Path]:
 
 def merge_site(spec: NetworkSpec, name: str = "ramp") -> MergeSite:
     """The merge site of a network generated from ``spec`` (s = x there)."""
-    from sumo_hov.control.geometry import MergeSite
-    from sumo_hov.scenario.ids import RAMP_ROUTE, RAMP_TYPE
-
     offsets = spec.edge_offsets()
     accel = f"{MERGE}_{spec.accel_lane}"
     return MergeSite(
