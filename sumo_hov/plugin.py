@@ -152,8 +152,8 @@ def _driven_types(av_types: Sequence[str], sites: Sequence[SiteSpec]) -> tuple[s
 
 
 def _warn_speed_limits(ctrl: HovController, params: ModelParams) -> None:
-    """Warns of each site whose ramp speed limits bind on the way from x_g to x = 0 (Eq. 10c's
-    free profile no longer holds; the release rule predicts with the limited one)."""
+    """Warns of each site whose ramp speed limits bind on the way from x_g to x = 0 (the release
+    rule then predicts m's arrival with the limited speed profile)."""
     for logic in ctrl.sites:
         if logic.limits is not None:
             site = logic.site
