@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field
 
 from sumo_hov.control.acc_loop import _sum
+from sumo_hov.control.results import lane_summary, merge_rate
 
 STANDSTILL = 0.1
 """[m/s] A ramp vehicle slower than this on an acceleration lane stands: its merge failed."""
@@ -128,14 +129,11 @@ class LaneAccounting:
 
     def metrics(self, t_max: float) -> dict[str, float]:
         """The figures, a_tot and d_tot normalised by M T_max as the paper's (NaN without merges)."""
-        from sumo_hov.model.stats import normalised_rms
-
         s = self.seen
         return {
-            "a_tot": normalised_rms(s.acc_sq, s.merges, t_max),
-            "d_tot": normalised_rms(s.dec_sq, s.merges, t_max),
+            **lane_summary(s.acc_sq, s.dec_sq, s.merges, t_max),
             "merges": s.merges,
-            "merge_rate_per_s": s.merges / t_max if t_max > 0 else math.nan,
+            "merge_rate_per_s": merge_rate(s.merges, t_max),
             "failed_merges": len(s.failed),
             "min_gap_m": s.min_gap,
             "negative_gaps": s.negative_gaps,
