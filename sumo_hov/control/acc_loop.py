@@ -95,6 +95,11 @@ class AccLoop:
         """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
         self._d_prime = p.brake_factor * p.d_max
         self._demand = held_demand_of(timing.dt, timing.mid_lag, p)
+        self._constants = (
+            p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime, -_TOL, p.v_max + _TOL,
+            timing.dt, timing.decay, timing.gain, self._demand, -SETTLE_DEMAND,
+        )  # fmt: skip
+        """What :meth:`run` reads of the parameters and the timing, as one tuple (one unpacking a step)."""
 
     def todo(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int]):
         """Line-up indices to update this step, in line-up order (the sums of Eqs. 6-7 add in
@@ -113,41 +118,24 @@ class AccLoop:
 
     def run(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int], seen=None) -> None:
         """Update every AV of :meth:`todo`; ``overrides`` and ``braking`` by line-up index.
-        ``seen``: the leaders' states as received (imperfect communication; None: exact)."""
-        p, ids, state, active = self.p, view.ids, lineup.state, lineup.active
-        n = len(ids)
-        todo = self.todo(view, lineup, overrides, braking)
-        d_max, a_max, v_max, length, d_prime = p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime
-        dt, decay, gain = self.timing.dt, self.timing.decay, self.timing.gain
-        v_lo, v_hi = -_TOL, v_max + _TOL
-        demand, settle = self._demand, -SETTLE_DEMAND
-        stats, set_speed, leaving, trace = self.stats, self._set_speed, self.leaving, self.trace
-        reads = set(todo)
-        reads.update([i + 1 for i in todo if i + 1 < n])
-        xs, vs = view.read(sorted(reads))
-        acc, causes = [], []
-        min_gap = stats.min_gap
-        for i in todo:
-            vid = ids[i]
-            st = state[vid]
+        ``seen``: the leaders' states as received (imperfect communication: each AV's own state
+        is exact, its leader's as received; None: exact)."""
+        ids, state, active, n, min_gap = view.ids, lineup.state, lineup.active, len(view.ids), self.stats.min_gap
+        todo, xs, vs = self._read(view, lineup, overrides, braking)
+        d_max, a_max, v_max, length, d_prime, v_lo, v_hi, dt, decay, gain, eq1, settle = self._constants
+        stats, set_speed, leaving, trace, acc, causes = self.stats, self._set_speed, self.leaving, self.trace, [], []
+        for i in todo:  # inline, one loop: a call per vehicle and step would cost more than the rest of its update
+            st = state[vid := ids[i]]
             x, v, a = xs[i], vs[i], st.a
-            # measure (Eqs. 6-7 and the safety checks)
-            v_seen = st.v_seen
-            if v_seen is not None and v != v_seen:
+            if (v_seen := st.v_seen) is not None and v != v_seen:  # measure (Eqs. 6-7 and the safety checks)
                 acc.append((v - v_seen) / dt)
                 causes.append(st.cause)
             st.v_seen = v
             if v < v_lo or v > v_hi:
                 stats.speed_violations += 1
-            # command: Eq. (1) at the middle of the step, held over it (acc.held_demand)
-            if i + 1 < n:
-                x_lead = xs[i + 1]
-                lead = state[ids[i + 1]]
-                if seen is None:
-                    a_des = demand(x_lead, vs[i + 1], lead.a, x, v, a)
-                else:  # its own state exact, its leader's as received
-                    x_seen, v_lead_seen, a_seen = seen.state(i + 1)
-                    a_des = demand(x_seen, v_lead_seen, a_seen, x, v, a)
+            if i + 1 < n:  # command: Eq. (1) at the middle of the step, held over it (acc.held_demand)
+                x_lead, lead = xs[i + 1], state[ids[i + 1]]
+                a_des = eq1(x_lead, vs[i + 1], lead.a, x, v, a) if seen is None else eq1(*seen.state(i + 1), x, v, a)
                 if st.cause < 0:
                     st.cause = lead.cause  # a disturbance travels upstream with its site
                 gap = (x_lead - x) - length
@@ -158,7 +146,7 @@ class AccLoop:
                 a_des = a_eq1 = min(max(a_des, -d_max), a_max)  # Eq. (3a)
             else:
                 a_des = a_eq1 = a_max  # free road: Eq. (1) is +inf, Eq. (3a) a_max
-            if leaving and vid in leaving:
+            if leaves := (leaving and vid in leaving):
                 a_des = min(a_des, self._leave_demand(vid, v))
             a_capped = a_des
             if overrides and i in overrides:
@@ -172,20 +160,26 @@ class AccLoop:
             if v_new != st.v_set:
                 set_speed(vid, v_new)
                 st.v_set = v_new
-            if (
-                v == v_max
-                and v_new == v_max
-                and a == 0.0
-                and a_new == 0.0
-                and a_des >= settle
-                and not (leaving and vid in leaving)
-            ):
+            if v == v_max and v_new == v_max and a == 0.0 and a_new == 0.0 and a_des >= settle and not leaves:
                 active.discard(vid)  # a no-op, and stays one while its leader is settled
                 st.cause = -1
             else:
                 active.add(vid)
-        stats.min_gap = min_gap
-        self.updates += len(todo)
+        self._close(min_gap, len(todo), acc, causes)
+
+    def _read(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int]):
+        """The AVs to update (:meth:`todo`), and the s and speed of them and their leaders."""
+        todo = self.todo(view, lineup, overrides, braking)
+        n = len(view.ids)
+        reads = set(todo)
+        reads.update([i + 1 for i in todo if i + 1 < n])
+        xs, vs = view.read(sorted(reads))
+        return todo, xs, vs
+
+    def _close(self, min_gap: float, updates: int, acc: list[float], causes: list[int]) -> None:
+        """The step's bookkeeping: the smallest gap, the updates, the integrands of Eqs. (6)-(7)."""
+        self.stats.min_gap = min_gap
+        self.updates += updates
         if acc:
             self._add_accelerations(acc)
             self._attribute(acc, causes)
