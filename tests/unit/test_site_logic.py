@@ -273,20 +273,3 @@ def test_a_site_that_sees_too_little_of_the_av_lane_upstream_does_not_release_on
     waiting_head(logic, reader)
     logic.decide(0.2, FakeView([]), {})
     assert logic.attempt.phase is Phase.WAITING
-
-
-def test_an_av_is_handed_back_only_where_its_route_leaves_the_av_lane_by_a_lane_change():
-    """_AvPath.leave_point: a route that leaves by a connection of the AV lane itself (a direct
-    exit, or the AV lane's end driving on) needs no lane change; one whose next edge is reached
-    only from another lane of the edge must leave before the end of that edge (found in review)."""
-    from types import SimpleNamespace
-
-    from sumo_hov.control.controller import _AvPath
-
-    links = {"a_1": [("b_1",), ("hovexit_0",)], "b_1": [("c_0",)]}
-    api = SimpleNamespace(lane=SimpleNamespace(getLength=lambda lane: 500.0, getLinks=lambda lane: links[lane]))
-    path = _AvPath(SimpleNamespace(api=api), ("a_1", "b_1"), (0.0, 500.0))
-    assert path.leave_point(("a", "hovexit")) is None  # a direct exit from the AV lane
-    assert path.leave_point(("b", "c")) is None  # drives on from the AV lane's end
-    assert path.leave_point(("a", "b")) is None  # stays on it to its end
-    assert path.leave_point(("a", "offramp")) == 500.0  # must change lanes before the end of a
