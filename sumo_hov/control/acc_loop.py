@@ -121,7 +121,7 @@ class AccLoop:
         ``seen``: the leaders' states as received (imperfect communication: each AV's own state
         is exact, its leader's as received; None: exact)."""
         ids, state, active, n, min_gap = view.ids, lineup.state, lineup.active, len(view.ids), self.stats.min_gap
-        todo, xs, vs = self._read(view, lineup, overrides, braking)
+        todo, xs, vs = self._read(view, lineup, overrides, braking, n)
         d_max, a_max, v_max, length, d_prime, v_lo, v_hi, dt, decay, gain, eq1, settle = self._constants
         stats, set_speed, leaving, trace, acc, causes = self.stats, self._set_speed, self.leaving, self.trace, [], []
         for i in todo:  # inline, one loop: a call per vehicle and step would cost more than the rest of its update
@@ -167,10 +167,9 @@ class AccLoop:
                 active.add(vid)
         self._close(min_gap, len(todo), acc, causes)
 
-    def _read(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int]):
-        """The AVs to update (:meth:`todo`), and the s and speed of them and their leaders."""
+    def _read(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int], n: int):
+        """The AVs to update (:meth:`todo`), and the s and speed of them and their leaders (of ``n``)."""
         todo = self.todo(view, lineup, overrides, braking)
-        n = len(view.ids)
         reads = set(todo)
         reads.update([i + 1 for i in todo if i + 1 < n])
         xs, vs = view.read(sorted(reads))

@@ -137,7 +137,9 @@ class HovController(ResultMethods):
         tick = round(t / self.dt) % self._every == 0  # decisions at multiples of the interval, whatever the step
         self._register(t)
         view = self._read(tick)
-        seen_acc, seen_merge = self._perceive(t, view)
+        seen_acc = seen_merge = None  # the paper's ideal communication: the rules see what SUMO reports
+        if self.channel is not None:
+            seen_acc, seen_merge = self._perceive(t, view)
         if tick:
             self._decide(t, view if seen_merge is None else seen_merge)
         self._command(view, seen_acc)
@@ -173,10 +175,8 @@ class HovController(ResultMethods):
         return view
 
     def _perceive(self, t: float, view: LaneView) -> tuple:
-        """(what the ACC law sees, what the merge rules see) under ``comms.scope``; (None, None)
-        with ideal communication."""
-        if self.channel is None:
-            return None, None
+        """With imperfect communication: (what the ACC law sees, what the merge rules see)
+        under ``comms.scope`` (None: exactly what SUMO reports)."""
         ramp = [(site.attempt.vid, site.m[0] + site.site.s0, site.m[1], self._ramp_state[site.attempt.vid].a)
                 for site in self.sites if site.m is not None and site.attempt.vid in self._ramp_state]  # fmt: skip
         seen = self.channel.perceive(t, view, self.lineup.state, ramp)
