@@ -15,7 +15,7 @@ from pathlib import Path
 
 from sumo_hov.files import exit_status
 
-__all__ = ["NetconvertError", "plain_element", "run_netconvert", "write_plain_files"]
+__all__ = ["NetconvertError", "netconvert", "plain_element", "run_netconvert", "write_plain_files"]
 
 
 class NetconvertError(RuntimeError):
@@ -60,14 +60,22 @@ def run_netconvert(folder: Path, plain_files: Sequence[str], net_file: str, head
         NetconvertError: netconvert could not be started, failed, or wrote no network.
     """
     nod, edg, con = plain_files
-    cmd = [
-        _netconvert_binary(),
-        "--node-files", nod, "--edge-files", edg, "--connection-files", con,
-        "--output-file", net_file,
+    inputs = ["--node-files", nod, "--edge-files", edg, "--connection-files", con]
+    options = [
         *([] if internal_links else ["--no-internal-links", "true"]), "--no-turnarounds", "true",
         "--offset.disable-normalization", "true", "--geometry.remove", "false",
-        "--no-warnings", "true",
     ]  # fmt: skip
+    return netconvert(folder, inputs + options, net_file, header)
+
+
+def netconvert(folder: Path, options: Sequence[str], net_file: str, header: str) -> Path:
+    """Run netconvert in ``folder`` with ``options`` (inputs included, warnings off) writing
+    ``net_file``, whose header comment becomes ``header``; return the net's path.
+
+    Raises:
+        NetconvertError: netconvert could not be started, failed, or wrote no network.
+    """
+    cmd = [_netconvert_binary(), *options, "--output-file", net_file, "--no-warnings", "true"]
     try:
         proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, check=False)
     except OSError as err:
