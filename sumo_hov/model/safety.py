@@ -1,4 +1,4 @@
-"""Safe merging at any entry speed: can the AVs behind m absorb its speed? (docs/MODEL.md, decision 22)
+"""Safe merging at any entry speed: can the AVs behind m absorb its speed? (docs/MODEL.md, decision 24)
 
 When m changes onto the AV lane at v_m in front of b arriving at v_b > v_m, b and the AVs behind
 it must come down to m's speed under their own ACC law, Eqs. (1)-(3) with the lag of Eq. (2),
@@ -8,16 +8,18 @@ m does next. With dv = v_b - v_m:
 - m **holds** its speed. If b brakes at d_max at once, its acceleration reaches -d_max through
   the lag, a(t) = -d_max (1 - e^(-t/tau)), so its speed has dropped by d_max (t - tau (1 - e^(-t/tau)))
   >= d_max (t - tau): the spacing it uses up is at most tau dv + dv^2 / (2 d_max), and
-  ``hold_spacing`` = D + tau dv + dv^2 / (2 d_max) keeps it >= D. Eq. (1) brakes that early only up
-  to a speed difference v_max - v_m of :func:`hold_limit` (about 11.5 m/s for Table 1 at 38 m/s): beyond it the
-  law brakes once the spacing is near D + h v_b + (h k / alpha) dv, too late, and, clipped at
-  -d_max, b reaches m whatever the spacing was. Found by simulating the chain (m, b and
-  ``FOLLOWERS`` AVs behind b at the equilibrium spacing) with the controller's own integration.
+  :func:`hold_spacing` = D + tau dv + dv^2 / (2 d_max) keeps it >= D. Eq. (1) brakes that early only up
+  to the speed difference of :func:`~sumo_hov.model.kinematics.absorbed_speed_difference` (12.3 m/s
+  for Table 1 at 38 m/s): beyond it the law brakes once the spacing is down to D + h v_b +
+  (h k / alpha) dv, too late, and, clipped at -d_max, b reaches m whatever the spacing was. A b
+  slower now but far behind arrives at up to v_max, so the limit is on v_max - v_m.
 - m **accelerates** at a_max, as Eq. (5) has it when a leaves it free (:func:`m_is_free`). b's
   speed never exceeds v_max and m's has risen by a_max (t - tau) after t, so the spacing used up is
   at most tau dv' + dv'^2 / (2 a_max) with dv' = v_max - v_m, whatever b does: ``accelerate_spacing``.
   A standing or slow m needs a large spacing (about 267 m from rest at 38 m/s), but one always exists.
 
+:func:`chain_min_spacing` checks both by simulating the chain (m, b and ``FOLLOWERS`` AVs behind b
+at the equilibrium spacing) with the controller's own integration (tests/unit/test_safety.py).
 :func:`absorbs` is the condition the release rule and the gate respect. At the paper's entry speed
 (28 m/s into 38 m/s, dv = 10 m/s) the hold spacing is 37.5 m, below the 45.5 m that S_b >= 0
 implies at T_v = 0, so the condition does not bind there.
@@ -26,30 +28,25 @@ implies at T_v = 0, so the condition does not bind there.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
 
 from sumo_hov.model.acc import clip_demand, held_demand, integrate_step, mid_lag_factor
-from sumo_hov.model.kinematics import equilibrium_spacing
+from sumo_hov.model.kinematics import absorbed_speed_difference, stopping_point
 from sumo_hov.model.params import ModelParams
 
 FOLLOWERS = 4
 """AVs simulated behind b, at the equilibrium spacing and at v_b (a platoon arriving behind the gap)."""
 TABLE_DT = 0.1
-"""[s] Step of the simulations behind :func:`hold_limit` (the paper's decision interval), whatever
-the run's step length, so the condition does not depend on it."""
-DV_STEP = 0.05
-"""[m/s] Resolution of :func:`hold_limit`."""
+"""[s] Step of :func:`chain_min_spacing` (the paper's decision interval)."""
 SETTLE = 20.0
 """[s] Simulated beyond the time the speed difference takes to close at d_max."""
 
 
 def hold_spacing(dv: float, p: ModelParams) -> float:
     """D + tau dv + dv^2 / (2 d_max) [m]: the spacing b braking at d_max with the lag needs to
-    come down by ``dv`` behind a vehicle that holds its speed."""
-    dv = max(dv, 0.0)
-    return p.D + p.tau * dv + dv * dv / (2.0 * p.d_max)
+    come down by ``dv`` behind a vehicle that holds its speed (its stopping point, relative)."""
+    return stopping_point(0.0, max(dv, 0.0), p)
 
 
 def accelerate_spacing(v_m: float, p: ModelParams) -> float:
@@ -92,18 +89,6 @@ def chain_min_spacing(
     return worst
 
 
-@lru_cache(maxsize=64)
-def hold_limit(p: ModelParams) -> float:
-    """The largest speed difference v_max - v_m [m/s] that b arriving at v_max and the AVs behind it
-    absorb behind an m that holds its speed, from every spacing of at least :func:`hold_spacing`
-    (a b that is slower now but far behind arrives at up to v_max: the limit is taken at v_max)."""
-    dv = np.arange(0.0, p.v_max + DV_STEP, DV_STEP)
-    starts = np.stack([np.vectorize(hold_spacing)(dv, p), np.full(dv.size, 4.0 * equilibrium_spacing(p) + p.D)])
-    safe = chain_min_spacing(starts, p.v_max - dv, p.v_max, p).reshape(starts.shape) >= p.D
-    safe = np.all(safe, axis=0)
-    return float(p.v_max) if np.all(safe) else float(dv[np.argmin(safe)] - DV_STEP)
-
-
 def m_is_free(x_a: float, v_a: float, x_m: float, v_b: float, p: ModelParams) -> bool:
     """Whether a leaves m free to accelerate: a is at least b's equilibrium distance ahead of m and
     not slower than b, so Eq. (5) demands at least (alpha + k)(v_b - v_m) > 0 of m."""
@@ -111,12 +96,12 @@ def m_is_free(x_a: float, v_a: float, x_m: float, v_b: float, p: ModelParams) ->
 
 
 def absorbs(x_a: float, v_a: float, x_m: float, v_m: float, x_b: float, v_b: float, p: ModelParams) -> bool:
-    """The safety condition of a merge (decision 22): b and the AVs behind it come down to m's speed
+    """The safety condition of a merge (decision 24): b and the AVs behind it come down to m's speed
     with a spacing of at least D, braking at most d_max, whether m holds its speed or, where a
     leaves it free, accelerates."""
     spacing, dv = x_m - x_b, v_b - v_m
     if dv <= 0.0:
         return spacing >= p.D
-    if spacing >= hold_spacing(dv, p) and p.v_max - v_m <= hold_limit(p):
+    if spacing >= hold_spacing(dv, p) and p.v_max - v_m <= absorbed_speed_difference(p):
         return True
     return m_is_free(x_a, v_a, x_m, v_b, p) and spacing >= accelerate_spacing(v_m, p)
