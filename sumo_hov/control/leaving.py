@@ -73,15 +73,32 @@ class AvPath:
             nxt = route[k + 1] if k + 1 < len(route) else None
             if nxt is None or nxt == self.next_edge.get(edge):
                 continue
-            if nxt in self._links_of(self.lane_of[edge]):
-                return None  # drives off the AV lane by a connection (its end, a direct exit)
+            if self._drives_off(route, k):
+                return None  # drives off the AV lane by connections: no lane change to ask for
             return self._end[edge]
         return None
 
+    def _drives_off(self, route: tuple[str, ...], k: int) -> bool:
+        """Whether the route's edge after ``route[k]`` (the first it takes off the AV lane) is
+        reached by connections alone from the AV lane's lane of ``route[k]`` or of an edge before
+        it on the AV lane: directly (the AV lane's end, an exit from its own lane), or through a
+        lane that splits off at a junction (netconvert's off-ramps: the AV lane's lane leads both
+        to the through lane and to the exit's deceleration lane beside it)."""
+        for j in range(k, -1, -1):
+            if route[j] not in self.lane_of:
+                break
+            reach = {self.lane_of[route[j]]}
+            for edge in route[j + 1 : k + 2]:
+                reach = {lane for here in reach for lane in self._links_of(here) if lane.rpartition("_")[0] == edge}
+            if reach:
+                return True
+        return False
+
     def _links_of(self, lane: str) -> frozenset[str]:
+        """The lanes ``lane`` leads to by its connections."""
         links = self._links.get(lane)
         if links is None:
-            links = frozenset(link[0].rpartition("_")[0] for link in self._lane_links(lane))
+            links = frozenset(link[0] for link in self._lane_links(lane))
             self._links[lane] = links
         return links
 

@@ -245,6 +245,21 @@ def test_the_stopping_point_adds_the_lag_the_braking_distance_and_d():
     assert stopping_point(100.0, 20.0, P) == pytest.approx(100.0 + 20.0 * P.tau + 400.0 / (2 * P.d_max) + P.D)
 
 
+# netconvert's off-ramp: u's AV-lane lane 0 splits at the junction into the AddedOffRampEdge's
+# AV-lane lane 1 (on to d) and its deceleration lane 0 (to the exit); the AV lane's index changes
+SPLIT = {"u_0": [("u-AddedOffRampEdge_0",), ("u-AddedOffRampEdge_1",)], "u-AddedOffRampEdge_1": [("d_0",)],
+         "u-AddedOffRampEdge_0": [("exit_0",)], "d_0": []}  # fmt: skip
+
+
+def test_a_route_to_an_exit_fed_by_a_lane_split_drives_off_without_a_lane_change():
+    path = AvPath(("u_0", "u-AddedOffRampEdge_1", "d_0"), (0.0, 800.0, 900.0), lambda lane: 100.0,
+                  SPLIT.__getitem__)  # fmt: skip
+    assert path.leave_point(("u", "u-AddedOffRampEdge", "exit")) is None  # the split leads there
+    assert path.leave_point(("u-AddedOffRampEdge", "exit")) == 900.0  # from the through lane: a change
+    assert path.leave_point(("u", "u-AddedOffRampEdge", "d")) is None  # stays on the AV lane
+    assert path.leave_point(("u", "u-AddedOffRampEdge", "elsewhere")) == 900.0
+
+
 def test_a_leaving_av_starts_its_leave_handback_distance_before_its_leave_point():
     session = FakeSession(types={"av.0": "av"}, routes={"av.0": ("a", "offramp")})
     p = parts(session, handback_distance=300.0)
