@@ -24,7 +24,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -180,27 +179,6 @@ def observer_for(scenario: Scenario):
     return accounting, observe
 
 
-def sumo_statistics(path: Path) -> dict[str, int]:
-    """SUMO's safety counters from its statistic output (``<safety .../>``)."""
-    if not path.exists():
-        return {"emergency_stops": -1, "emergency_brakings": -1}
-    safety = ET.parse(path).getroot().find("safety")
-    get = (lambda key: int(float(safety.get(key, "nan")))) if safety is not None else (lambda key: -1)
-    return {"emergency_stops": get("emergencyStops"), "emergency_brakings": get("emergencyBraking")}
-
-
-def trips(path: Path, prefix: str) -> list[tuple[str, float, float, float]]:
-    """(ID, SUMO's timeLoss, depart, departDelay) of every trip that ended at its destination
-    (not removed), by ID prefix."""
-    out = []
-    for _, elem in ET.iterparse(path, events=("end",)):
-        if elem.tag == "tripinfo" and elem.get("id", "").startswith(prefix) and not elem.get("vaporized"):
-            out.append((elem.get("id"), float(elem.get("timeLoss")), float(elem.get("depart")),
-                        float(elem.get("departDelay"))))  # fmt: skip
-        elem.clear()
-    return out
-
-
 def ramp_delays(scenario: Scenario, ramp: list[tuple[str, float, float, float]]) -> list[float]:
     """Each completed ramp trip's delay: its timeLoss from standing at x_g, plus, for finite
     ramp demand, the time from its arrival at the ramp (the same Poisson arrivals under every
@@ -220,16 +198,17 @@ def common_metrics(scenario: Scenario, out: Path, accounting) -> dict[str, Any]:
     from sumo_hov.experiments.runner import COLLISIONS, TRIPINFO
     from sumo_hov.model.stats import mean_or_nan
     from sumo_hov.scenario.demand import platoon_schedule, streams
-    from sumo_hov.sumo.outputs import count_collisions
+    from sumo_hov.sumo.outputs import count_collisions, read_trips, sumo_statistics
 
-    t_max = scenario.run.duration
+    t_max, v_max = scenario.run.duration, scenario.model.v_max
     schedule = platoon_schedule(t_max, scenario.demand, scenario.model, streams(scenario.run.seed)["mainline"])
     inserted = sum(vid.startswith(MAIN_PREFIX) for vid in accounting.seen.av_ids)
-    main, ramp = trips(out / TRIPINFO, MAIN_PREFIX), trips(out / TRIPINFO, RAMP_PREFIX)
+    main = read_trips(out / TRIPINFO, MAIN_PREFIX, v_max).completed()
+    ramp = read_trips(out / TRIPINFO, RAMP_PREFIX, v_max).completed().records()
     return {
-        "t_ave_s": mean_or_nan([loss + delay for _, loss, _, delay in main]),
-        "completed_trips": len(main),
-        "max_depart_delay_s": max((delay for _, _, _, delay in main), default=0.0),
+        "t_ave_s": mean_or_nan(main.time_loss + main.depart_delay),
+        "completed_trips": len(main.ids),
+        "max_depart_delay_s": float(main.depart_delay.max()) if main.depart_delay.size else 0.0,
         "mainline_not_inserted": len(schedule.times) - inserted,
         "ramp_delay_s": mean_or_nan(ramp_delays(scenario, ramp)),
         "ramp_trips": len(ramp),

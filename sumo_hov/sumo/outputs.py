@@ -1,4 +1,4 @@
-"""Run metrics from SUMO's outputs (tripinfo, collisions) and the controller's sums.
+"""SUMO's outputs of a run: tripinfo, collisions and the statistic output.
 
 - t_ave (Sec. 2): mean delay of the mainline vehicles over completed trips, from
   SUMO's tripinfo ``timeLoss`` (time lost against driving at v_max; decision 8).
@@ -17,7 +17,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Trips:
-    """Completed mainline trips from a tripinfo file."""
+    """Trips from a tripinfo file, in file order."""
 
     ids: list[str]
     time_loss: np.ndarray
@@ -26,11 +26,26 @@ class Trips:
     """duration - routeLength / v_max per trip [s] (arrival rounded up to a step)."""
     depart_delay: np.ndarray
     """SUMO's departDelay per trip [s]: zero when every insertion was on time."""
+    depart: np.ndarray
+    """SUMO's depart time per trip [s] (NaN where the file has none)."""
+    removed: np.ndarray
+    """Whether the trip ended before its destination (SUMO's ``vaporized``: removed)."""
+
+    def completed(self) -> Trips:
+        """The trips that ended at their destination."""
+        keep = ~self.removed
+        fields = (self.time_loss, self.step_delay, self.depart_delay, self.depart, self.removed)
+        return Trips([vid for vid, k in zip(self.ids, keep, strict=True) if k], *(a[keep] for a in fields))
+
+    def records(self) -> list[tuple[str, float, float, float]]:
+        """(ID, timeLoss, depart, departDelay) of every trip."""
+        columns = (self.time_loss.tolist(), self.depart.tolist(), self.depart_delay.tolist())
+        return list(zip(self.ids, *columns, strict=True))
 
 
 def read_trips(path: Path, prefix: str, v_max: float) -> Trips:
     """Parse the trips of vehicles whose ID starts with ``prefix``."""
-    ids, loss, delay, depart = [], [], [], []
+    ids, loss, delay, depart_delay, depart, removed = [], [], [], [], [], []
     for _, elem in ET.iterparse(path, events=("end",)):
         if elem.tag != "tripinfo":
             continue
@@ -38,9 +53,12 @@ def read_trips(path: Path, prefix: str, v_max: float) -> Trips:
             ids.append(elem.get("id"))
             loss.append(float(elem.get("timeLoss")))
             delay.append(float(elem.get("duration")) - float(elem.get("routeLength")) / v_max)
-            depart.append(float(elem.get("departDelay")))
+            depart_delay.append(float(elem.get("departDelay")))
+            depart.append(float(elem.get("depart", "nan")))
+            removed.append(bool(elem.get("vaporized")))
         elem.clear()
-    return Trips(ids, np.asarray(loss), np.asarray(delay), np.asarray(depart))
+    arrays = (np.asarray(loss), np.asarray(delay), np.asarray(depart_delay), np.asarray(depart))
+    return Trips(ids, *arrays, np.asarray(removed, dtype=bool))
 
 
 def count_collisions(path: Path) -> int:
@@ -48,3 +66,12 @@ def count_collisions(path: Path) -> int:
     if not path.exists():
         return 0
     return sum(1 for _, elem in ET.iterparse(path, events=("end",)) if elem.tag == "collision")
+
+
+def sumo_statistics(path: Path) -> dict[str, int]:
+    """SUMO's safety counters from its statistic output (``<safety .../>``); -1 without one."""
+    if not path.exists():
+        return {"emergency_stops": -1, "emergency_brakings": -1}
+    safety = ET.parse(path).getroot().find("safety")
+    get = (lambda key: int(float(safety.get(key, "nan")))) if safety is not None else (lambda key: -1)
+    return {"emergency_stops": get("emergencyStops"), "emergency_brakings": get("emergencyBraking")}

@@ -278,3 +278,21 @@ def test_a_cases_run_id_ignores_neutral_keys_at_their_defaults():
     case = Case("sumo_krauss", "sumo", "sumo_krauss")
     assert case_run_id(case, base.with_values({"comms.delay": 0.0})) == case_run_id(case, base)
     assert case_run_id(case, base.with_values({"comms.delay": 0.2})) != case_run_id(case, base)
+
+
+def test_one_tripinfo_parser_serves_the_run_and_the_comparison_and_drops_removed_trips(tmp_path):
+    from sumo_hov.sumo.outputs import read_trips
+
+    (tmp_path / "trips.xml").write_text(
+        "<tripinfos>\n"
+        '  <tripinfo id="av.0" depart="1.5" departDelay="0.5" timeLoss="2.0" duration="60" routeLength="1900"/>\n'
+        '  <tripinfo id="ramp.0" depart="3" departDelay="0" timeLoss="7" duration="40" routeLength="700"/>\n'
+        '  <tripinfo id="av.1" depart="4" departDelay="1" timeLoss="3" duration="62" routeLength="1900"'
+        ' vaporized="traci"/>\n'
+        "</tripinfos>\n"
+    )
+    trips = read_trips(tmp_path / "trips.xml", "av.", 38.0)
+    assert trips.ids == ["av.0", "av.1"] and trips.removed.tolist() == [False, True]
+    assert trips.step_delay.tolist() == pytest.approx([60 - 1900 / 38.0, 62 - 1900 / 38.0])
+    assert trips.completed().records() == [("av.0", 2.0, 1.5, 0.5)]
+    assert read_trips(tmp_path / "trips.xml", "nobody", 38.0).completed().records() == []
