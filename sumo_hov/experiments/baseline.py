@@ -24,12 +24,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from sumo_hov.experiments.runner import ROUTES, advance, write_sumocfg
+from sumo_hov.experiments.runner import sumo_options as hov_options
 from sumo_hov.files import RunFolder
 from sumo_hov.scenario.config import Scenario, to_toml
 from sumo_hov.scenario.demand import platoon_schedule, ramp_arrivals, streams, write_routes
 from sumo_hov.scenario.ids import MAIN_PREFIX, RAMP_ROUTE, RAMP_TYPE
 from sumo_hov.scenario.network import NetworkSpec, build_network
-from sumo_hov.sumo.session import Session, SumoError
+from sumo_hov.sumo.session import Session
 
 RAMP_ROUTES = "ramp.rou.xml"
 
@@ -119,9 +121,6 @@ class UnlimitedRamp:
 
 def sumo_options(scenario: Scenario, method: SumoMethod) -> dict[str, str]:
     """The run's SUMO options: sumo-hov's (runner.sumo_options), with the ramp demand added."""
-    from sumo_hov.experiments.runner import ROUTES
-    from sumo_hov.experiments.runner import sumo_options as hov_options
-
     options = hov_options(scenario)
     options["route-files"] = f"{ROUTES},{RAMP_ROUTES}"
     return options
@@ -134,8 +133,6 @@ def prepare(scenario: Scenario, method: SumoMethod, out: Path) -> tuple[NetworkS
     checks: once a queue reaches back to the network's start, SUMO delays their insertion (the
     delay counts in t_ave) instead of placing them into the queue at v_max (which collides).
     Under sumo-hov no insertion is ever delayed (``max_depart_delay_s`` = 0)."""
-    from sumo_hov.experiments.runner import ROUTES, write_sumocfg
-
     RunFolder(out).start()
     spec = NetworkSpec(scenario.geometry)
     build_network(spec, out)
@@ -156,22 +153,12 @@ def simulate(
     args = ["-c", str(cfg), *method.sumo_args, *(extra_args or [])]
     started = time.perf_counter()
     with Session(args, backend=run.backend) as session:
-        feed = (
-            UnlimitedRamp(session, NetworkSpec(scenario.geometry).hold_pos)
-            if scenario.demand.ramp_veh_per_h <= 0
-            else None
-        )
-        if feed is not None:
+        phases = [] if observer is None else [lambda: observer(session)]
+        if scenario.demand.ramp_veh_per_h <= 0:
+            feed = UnlimitedRamp(session, NetworkSpec(scenario.geometry).hold_pos)
             feed.step()
-        for _ in range(round(run.duration / run.step_length)):
-            try:
-                session.step()
-            except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise several types
-                raise SumoError(f"step at t = {session.time():.1f} s: {err}") from err
-            if observer is not None:
-                observer(session)
-            if feed is not None:
-                feed.step()
+            phases.append(feed.step)
+        advance(session, round(run.duration / run.step_length), phases)
         pending = session.pending()
     mainline = sum(vid.startswith(MAIN_PREFIX) for vid in pending)
     return {"wall_time_s": time.perf_counter() - started, "mainline_pending": mainline}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +19,7 @@ from sumo_hov import __version__
 from sumo_hov.analysis.events import write_events
 from sumo_hov.analysis.trajectories import fcd_options, queue_kinds, write_trace
 from sumo_hov.control.controller import HovController
+from sumo_hov.control.geometry import MergeSite
 from sumo_hov.files import IncompleteRunError, RunFolder
 from sumo_hov.model.merge import min_merge_spacing
 from sumo_hov.model.stats import mean_or_nan, normalised_rms
@@ -75,6 +76,10 @@ def write_sumocfg(folder: Path, options: dict[str, str]) -> Path:
     path = folder / CONFIG
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
+
+
+GUI_OPTIONS = ("--start", "true", "--quit-on-end", "true", "--gui-settings-file")
+"""sumo-gui starts at once and quits at the end, with the view of :func:`write_gui_settings`."""
 
 
 def write_gui_settings(spec: NetworkSpec, folder: Path) -> Path:
@@ -177,47 +182,46 @@ def simulate(
     window (SUMO's FCD into the run folder, the controller's states into ``ctrl.trace``).
     """
     run = scenario.run
-    arrivals = None
-    if scenario.demand.ramp_veh_per_h > 0:
-        arrivals = ramp_arrivals(run.duration, scenario.demand.ramp_veh_per_h, streams(run.seed)["ramp"])
-    gui_args = [
-        "--start",
-        "true",
-        "--quit-on-end",
-        "true",
-        "--gui-settings-file",
-        str(write_gui_settings(spec, cfg.parent)),
-    ]
     site = merge_site(spec)
-    args = ["-c", str(cfg)] + (gui_args if gui else []) + list(extra_args or [])
+    settings = write_gui_settings(spec, cfg.parent)  # in every run folder, to open the run in sumo-gui later
+    args = ["-c", str(cfg)] + ([*GUI_OPTIONS, str(settings)] if gui else []) + list(extra_args or [])
     if fcd:
         args += fcd_options(cfg.parent, [site])
     with Session(args, backend=backend, gui=gui) as session:
-        ctrl = HovController(
-            session,
-            [site],
-            scenario.model,
-            run.step_length,
-            run.decision_interval,
-            ramp_arrivals=None if arrivals is None else {site.name: arrivals},
-            skip_settled=skip_settled,
-            refill=scenario.demand.refill,
-            comms=scenario.comms,
-            comms_seed=run.seed,
-        )
+        ctrl = controller(scenario, session, site, skip_settled)
         if fcd:
             ctrl.record_trajectories()
-        for _ in range(round(run.duration / run.step_length)):
-            try:
-                session.step()
-            except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise several types
-                raise SumoError(f"step at t = {session.time():.1f} s: {err}") from err
-            ctrl.step()
-            if observer is not None:
-                observer(session)
-            if on_step is not None:
-                on_step(run.step_length)
+        phases = [ctrl.step]
+        if observer is not None:
+            phases.append(lambda: observer(session))
+        if on_step is not None:
+            phases.append(lambda: on_step(run.step_length))
+        advance(session, round(run.duration / run.step_length), phases)
     return ctrl
+
+
+def controller(scenario: Scenario, session: Session, site: MergeSite, skip_settled: bool = True) -> HovController:
+    """The paper's controller on one merge site, its ramp fed by the run's Poisson arrivals
+    (none for an unlimited queue at x_g)."""
+    run, demand = scenario.run, scenario.demand
+    arrivals = None
+    if demand.ramp_veh_per_h > 0:
+        arrivals = {site.name: ramp_arrivals(run.duration, demand.ramp_veh_per_h, streams(run.seed)["ramp"])}
+    return HovController(session, [site], scenario.model, run.step_length, run.decision_interval,
+                         ramp_arrivals=arrivals, skip_settled=skip_settled, refill=demand.refill,
+                         comms=scenario.comms, comms_seed=run.seed)  # fmt: skip
+
+
+def advance(session: Session, steps: int, phases: Sequence[Callable[[], object]]) -> None:
+    """Step SUMO ``steps`` times, running ``phases`` in order after each step; a step SUMO
+    fails is a SumoError that names the simulated time."""
+    for _ in range(steps):
+        try:
+            session.step()
+        except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise several types
+            raise SumoError(f"step at t = {session.time():.1f} s: {err}") from err
+        for phase in phases:
+            phase()
 
 
 def collect_metrics(scenario: Scenario, out: Path, ctrl: HovController) -> dict[str, Any]:
