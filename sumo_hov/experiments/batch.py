@@ -30,7 +30,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import socket
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -47,23 +46,16 @@ from sumo_hov.analysis.tables import (
     write_row,
     write_tables,
 )
-from sumo_hov.experiments.executors import (
-    TMP_DIR,
-    dask_executor,
-    failed_row,
-    local_executor,
-    run_in_subprocess,
-    stop_orphans,
-)
+from sumo_hov.experiments.execute import check_dask_address, claimed, executor_for, expected_run_s, recorded, run_rows
+from sumo_hov.experiments.executors import failed_row, run_in_subprocess
 from sumo_hov.experiments.sweep import SWEEP_KEYS, VARIANT, RunSpec, Sweep, derive_seeds, load_sweep, run_id
 from sumo_hov.files import OutputError, write_text_atomic
-from sumo_hov.model.params import ConfigError
 from sumo_hov.scenario.config import Scenario
 
 __all__ = [
     "BULKY", "METRICS", "PLAN", "RESULTS", "ROWS", "SUMMARY", "SWEEP_COPY", "SWEEP_KEYS", "VARIANT", "RunSpec", "Sweep",
-    "derive_seeds", "failed_row", "load_rows", "load_sweep", "make_row", "pending", "run_id", "run_in_subprocess",
-    "run_sweep", "summarise", "write_row", "write_tables",
+    "check_dask_address", "derive_seeds", "failed_row", "load_rows", "load_sweep", "make_row", "pending", "run_id",
+    "run_in_subprocess", "run_sweep", "summarise", "write_row", "write_tables",
 ]  # fmt: skip
 
 BULKY = ("tripinfo.xml", "hov.rou.xml", "collisions.xml")
@@ -108,17 +100,10 @@ def write_plan(sweep: Sweep, out: Path) -> None:
 # --- the sweep -----------------------------------------------------------------------------
 def pending(sweep: Sweep, out: Path, retry_failed: bool = False) -> tuple[list[RunSpec], int]:
     """The runs still to do, and how many are already recorded."""
-    done = {p.stem: p for p in (out / ROWS).glob("*.json")} if (out / ROWS).exists() else {}
-    todo, kept = [], 0
-    for run in sweep.runs():
-        row_file = done.get(run.run_id)
-        if row_file is not None:
-            status = json.loads(row_file.read_text(encoding="utf-8")).get("status")
-            if status == "done" or not retry_failed:
-                kept += 1
-                continue
-        todo.append(run)
-    return todo, kept
+    runs = sweep.runs()
+    done = recorded(out, [run.run_id for run in runs], retry_failed)
+    todo = [run for run in runs if run.run_id not in done]
+    return todo, len(runs) - len(todo)
 
 
 def adopt_done(runs: list[RunSpec], out: Path, others: Sequence[Path], keep_files: bool) -> list[RunSpec]:
@@ -149,82 +134,6 @@ def adopt_done(runs: list[RunSpec], out: Path, others: Sequence[Path], keep_file
     return todo
 
 
-def expected_run_s(scenario: Scenario) -> float:
-    """Rough wall time of one run on this kind of machine (for the default time limit)."""
-    return 5.0 + scenario.run.duration * 0.01
-
-
-_SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
-
-
-def check_dask_address(address: str) -> None:
-    """A scheduler address Dask can connect to: SCHEME://HOST:PORT or HOST:PORT."""
-    rest = address
-    for scheme in _SCHEMES:
-        if address.startswith(scheme):
-            rest = address[len(scheme) :]
-            if scheme == "inproc://" and rest:  # an in-process address has no port
-                return
-            break
-    else:
-        if "://" in address:
-            raise ConfigError(
-                f"--dask: unknown address scheme in {address[:80]!r} (use {', '.join(s[:-3] for s in _SCHEMES)})"
-            )
-    host, _, port = rest.rpartition(":")
-    if not host or not port.isdigit():
-        raise ConfigError(f"--dask: {address[:80]!r} is not HOST:PORT or SCHEME://HOST:PORT")
-
-
-class SweepLock:
-    """One sweep at a time per output folder: ``.lock`` (created exclusively) holds the running
-    sweep's host and PID; a lock of this host whose process is gone (a killed sweep) is taken
-    over, one of another host is not (its process cannot be checked from here)."""
-
-    def __init__(self, out: Path):
-        self.path = Path(out) / ".lock"
-        self.mine = f"{socket.gethostname()}:{os.getpid()}"
-
-    def __enter__(self) -> SweepLock:
-        for _ in range(2):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                self._check_holder()
-                self.path.unlink(missing_ok=True)  # a dead holder's: taken over
-                continue
-            with os.fdopen(fd, "w") as fh:
-                fh.write(self.mine)
-            return self
-        raise ConfigError(f"{self.path.parent}: another sweep took the folder at the same moment")
-
-    def _check_holder(self) -> None:
-        try:
-            host, _, pid_text = self.path.read_text().strip().rpartition(":")
-            pid = int(pid_text)
-        except (FileNotFoundError, ValueError):
-            return
-        here = host in ("", socket.gethostname())
-        if not here or (pid != os.getpid() and _alive(pid)):
-            raise ConfigError(
-                f"{self.path.parent}: in use by PID {pid}{'' if here else f' on {host}'} (another sweep is writing "
-                f"there; if it is gone, delete {self.path.name})"
-            )
-
-    def __exit__(self, *exc) -> None:
-        self.path.unlink(missing_ok=True)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def run_sweep(
     sweep: Sweep,
     out: Path,
@@ -241,28 +150,12 @@ def run_sweep(
     ``reuse``: other sweep folders whose finished runs are taken over where they are the
     same runs (:func:`adopt_done`), instead of running them again."""
     out = Path(out)
-    if jobs is not None and jobs < 1:
-        raise ConfigError(f"--jobs: expected a whole number >= 1, got {jobs}")
-    if dask:
-        check_dask_address(dask)
-    execute = (  # a scheduler that cannot be reached fails here, before anything is written
-        dask_executor(None)
-        if dask_local
-        else dask_executor(dask)
-        if dask
-        else local_executor(jobs or os.cpu_count() or 1)
-    )
-    out.mkdir(parents=True, exist_ok=True)
-    with SweepLock(out):
+    execute = executor_for(jobs, dask, dask_local, default_jobs=os.cpu_count() or 1)
+    with claimed(out):
         return _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress, reuse)
 
 
 def _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress, reuse=()) -> dict[str, Any]:
-    tmp = out / "runs" / TMP_DIR
-    if tmp.is_dir():  # a killed sweep's runs in flight: their workers stopped, their files cleared
-        stop_orphans(tmp)
-        for leftover in tmp.iterdir():
-            leftover.unlink(missing_ok=True)
     try:
         write_text_atomic(out / SWEEP_COPY, sweep.source or "")
         write_plan(sweep, out)
@@ -277,27 +170,7 @@ def _run_locked(sweep, out, execute, keep_files, retry_failed, csv, progress, re
         kept, todo = kept + len(todo) - len(left), left
     specs = [_spec(run, out, keep_files) for run in todo]
     timeout = sweep.timeout_s or max(600.0, 20 * expected_run_s(sweep.base.with_values(sweep.fixed)))
-    bar = None
-    if progress and specs:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(specs) + kept, initial=kept, unit="run", desc=sweep.name)
-    failed = 0
-    try:
-        for row in execute(specs, timeout):
-            try:
-                write_row(out, row)
-            except OSError as err:
-                raise OutputError(f"cannot write the row of run {row['run_id']} into {out / ROWS}: "
-                                  f"{err.strerror or err}; the rows written before are whole, and a "
-                                  "restart runs the rest") from None  # fmt: skip
-            failed += row["status"] != "done"
-            if bar is not None:
-                bar.set_postfix(failed=failed)
-                bar.update()
-    finally:
-        if bar is not None:
-            bar.close()
+    run_rows(out, specs, timeout, execute, kept=kept, desc=sweep.name, progress=progress)
     try:
         results = write_tables(out, {run.run_id for run in sweep.runs()}, sweep.table_keys(), csv=csv)
     except OSError as err:

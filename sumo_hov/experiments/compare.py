@@ -278,45 +278,16 @@ def run_comparison(
     retry_failed: bool = False, progress: bool = True,
 ):  # fmt: skip
     """Run every missing run into ``out`` and write the tables and the figure; return the table."""
-    from sumo_hov.analysis.tables import ROWS, write_row
-    from sumo_hov.experiments.batch import SweepLock
-    from sumo_hov.experiments.executors import TMP_DIR, dask_executor, local_executor, stop_orphans
+    from sumo_hov.experiments.execute import claimed, executor_for, expected_run_s, recorded, run_rows
 
     out = Path(out)
-    if jobs is not None and jobs < 1:
-        raise ConfigError(f"--jobs: expected a whole number >= 1, got {jobs}")
-    out.mkdir(parents=True, exist_ok=True)
-    with SweepLock(out):
-        tmp = out / "runs" / TMP_DIR
-        if tmp.is_dir():
-            stop_orphans(tmp)
-            for leftover in tmp.iterdir():
-                leftover.unlink(missing_ok=True)
+    execute = executor_for(jobs, dask, dask_local, default_jobs=1)
+    with claimed(out):
         specs = comparison.specs(out)
-        done = {}
-        for path in (out / ROWS).glob("*.json") if (out / ROWS).exists() else ():
-            done[path.stem] = json.loads(path.read_text(encoding="utf-8")).get("status")
-        todo = [
-            s for s in specs if done.get(s["row"]["run_id"]) not in ("done", *(() if retry_failed else ("failed",)))
-        ]
-        timeout = max(600.0, 40 * (5.0 + comparison.base.run.duration * 0.01))
-        bar = None
-        if progress and todo:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc="compare")
-        try:
-            if todo:
-                execute = (
-                    dask_executor(None) if dask_local else dask_executor(dask) if dask else local_executor(jobs or 1)
-                )
-            for row in execute(todo, timeout) if todo else ():
-                write_row(out, row)
-                if bar is not None:
-                    bar.update()
-        finally:
-            if bar is not None:
-                bar.close()
+        done = recorded(out, [s["row"]["run_id"] for s in specs], retry_failed)
+        todo = [s for s in specs if s["row"]["run_id"] not in done]
+        timeout = max(600.0, 40 * expected_run_s(comparison.base))
+        run_rows(out, todo, timeout, execute, kept=len(specs) - len(todo), desc="compare", progress=progress)
         return write_outputs(comparison, out, specs)
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from sumo_hov.cli.app import main
-from sumo_hov.experiments.batch import SweepLock
+from sumo_hov.experiments.execute import SweepLock
 from sumo_hov.experiments.executors import TMP_DIR, worker_command
 from sumo_hov.experiments.sweep import load_sweep
 from sumo_hov.model.params import ConfigError
