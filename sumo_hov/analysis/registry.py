@@ -1,8 +1,9 @@
 """Every metric of a run, once: key, labels, unit, format, meaning, and where it appears.
 
 The CLI table (``sumo-hov run``), the sweep columns (``results.parquet``), the report
-(``sumo-hov report``), the plots' axis labels, the README's metrics table and the tests'
-list of required keys are all drawn from :data:`METRICS`.
+(``sumo-hov report``), the comparison's table and figure (``sumo-hov compare``), the plots'
+axis labels, the README's metrics table and the tests' list of required keys are all drawn
+from :data:`METRICS`.
 """
 
 from __future__ import annotations
@@ -32,23 +33,38 @@ class Metric:
     """A column of ``sumo-hov report``."""
     required: bool = False
     """Every run's result must have it (the core list)."""
+    compare: bool = False
+    """A column of the comparison's table and a panel of its figure (``sumo-hov compare``)."""
+    column: str = ""
+    """Label in the comparison (default: the short label)."""
+    result: bool = True
+    """A key of a run's result (the README's table); False: a metric of the comparison only."""
 
+
+COMPARED_ONLY = {"cli": False, "sweep": False, "compare": True, "result": False}
+"""The flags of a metric of the comparison's runs only (docs/BASELINES.md defines each)."""
 
 METRICS: tuple[Metric, ...] = (
     Metric("t_ave_s", "t_ave, mean delay of mainline vehicles", "s", ".4f",
            "mean delay of the mainline vehicles over completed trips (SUMO `timeLoss`)",
            short="t_ave [s]", plot="$t_{ave}$ [s]", report=True, required=True),
+    Metric("trip_delay_s", "mean mainline trip delay with insertion delay", "s", ".3f",
+           "mean over completed mainline trips of SUMO's timeLoss + departDelay (tripinfo); departDelay is 0 "
+           "under sumo-hov", short="trip delay [s]", **COMPARED_ONLY),
     Metric("a_tot", "a_tot (Eq. 6)", "m/s^2", ".4f",
            "Eq. (6), normalised by M·T_max as in the paper: scales with 1/√T_max, so always quote `t_max_s`",
-           short="a_tot [m/s²]", plot="$a_{tot}$, $d_{tot}$ [m/s$^2$]", report=True, required=True),
+           short="a_tot [m/s²]", plot="$a_{tot}$, $d_{tot}$ [m/s$^2$]", report=True, required=True, compare=True),
     Metric("d_tot", "d_tot (Eq. 7)", "m/s^2", ".4f", "Eq. (7), normalised as a_tot",
-           short="d_tot [m/s²]", report=True, required=True),
+           short="d_tot [m/s²]", report=True, required=True, compare=True),
     Metric("t_max_s", "T_max", "s", ".0f", "simulated time T_max", required=True),
     Metric("merges", "merges M", "", "d", "merges M", required=True),
     Metric("merge_rate_per_s", "merge rate M / T_max", "1/s", ".4f", "merge rate M/T_max",
-           short="merge rate [1/s]", plot="merge rate [1/s]", report=True, required=True),
+           short="merge rate [1/s]", plot="merge rate [1/s]", report=True, required=True, compare=True),
+    Metric("ramp_delay_s", "mean ramp trip delay", "s", ".1f",
+           "mean over completed ramp trips of timeLoss (from standing at x_g); for finite demand plus the wait "
+           "from arrival to x_g", short="ramp delay [s]", **COMPARED_ONLY),
     Metric("failed_merges", "failed merges", "", "d", "ramp vehicles that reached x = L unmerged (removed)",
-           short="failed", report=True, required=True),
+           short="failed", column="failed merges", report=True, required=True, compare=True),
     Metric("mean_wait_s", "mean head-of-queue wait at x_g", "s", ".2f",
            "mean head-of-queue wait at x_g (release time minus the time m stood there)",
            short="wait [s]", plot="head-of-queue wait [s]", report=True, required=True),
@@ -62,8 +78,18 @@ METRICS: tuple[Metric, ...] = (
     Metric("expected_inflow_veh_per_s", "Eq. (19) inflow", "veh/s", ".4f", "the inflow of Eq. (19)"),
     Metric("completed_trips", "completed mainline trips", "", "d", "mainline trips t_ave averages over", cli=False),
     Metric("collisions", "collisions (SUMO)", "", "d", "collisions in SUMO's collision output (physical overlaps)",
-           short="collisions", report=True, required=True),
-    Metric("min_gap_m", "smallest AV-lane gap", "m", ".2f", "smallest bumper-to-bumper gap on the AV lane"),
+           short="collisions", report=True, required=True, compare=True),
+    Metric("emergency_brakings", "SUMO emergency brakings", "", "d",
+           "SUMO's statistic output, `<safety emergencyBraking>`: braking harder than decel by SUMO's own models",
+           short="SUMO emergency brakings", **COMPARED_ONLY),
+    Metric("hard_brakings", "brakings > d_max", "", "d",
+           "episodes in which an AV-lane vehicle's speed fell by more than (d_max + 0.01 m/s²) Δt in one step",
+           short="brakings > d_max", **COMPARED_ONLY),
+    Metric("min_gap_m", "smallest AV-lane gap", "m", ".2f", "smallest bumper-to-bumper gap on the AV lane",
+           column="smallest gap [m]", compare=True),
+    Metric("mainline_not_inserted", "mainline AVs not inserted", "", "d",
+           "scheduled mainline AVs never seen on the AV lane by T_max (their delay is missing from trip_delay_s)",
+           short="mainline not inserted", **COMPARED_ONLY),
     Metric("max_decel_mps2", "largest AV-lane deceleration", "m/s^2", ".2f",
            "largest deceleration of an AV-lane vehicle between two steps"),
     Metric("speed_violations", "speeds outside [0, v_max]", "", "d", "AV-lane samples with a speed outside [0, v_max]",
@@ -82,8 +108,18 @@ PARAM_LABELS = {"t_v": "$T_v$ [s]", "v_max": "$v_{max}$ [m/s]"}
 
 
 def keys(where: str) -> tuple[str, ...]:
-    """Keys of the metrics shown ``where``: "cli", "sweep", "report" or "required"."""
+    """Keys of the metrics shown ``where``: "cli", "sweep", "report", "required", "compare" or "result"."""
     return tuple(m.key for m in METRICS if getattr(m, where))
+
+
+def mean_fmt(metric: Metric) -> str:
+    """Format of a mean over seeds: a count's mean has one decimal."""
+    return ".1f" if metric.fmt == "d" else metric.fmt
+
+
+def compare_columns() -> tuple[tuple[str, str, str], ...]:
+    """The comparison's metrics in its table's order: key, label, format of a mean."""
+    return tuple((m.key, m.column or m.short or m.key, mean_fmt(m)) for m in METRICS if m.compare)
 
 
 def plot_label(key: str) -> str:
@@ -97,5 +133,5 @@ def plot_label(key: str) -> str:
 def markdown_table() -> str:
     """The README's metrics table."""
     rows = ["| key | unit | meaning |", "|---|---|---|"]
-    rows += [f"| `{m.key}` | {m.unit} | {m.description} |" for m in METRICS]
+    rows += [f"| `{m.key}` | {m.unit} | {m.description} |" for m in METRICS if m.result]
     return "\n".join(rows) + "\n"

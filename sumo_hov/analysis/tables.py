@@ -22,15 +22,24 @@ def write_row(out: Path, row: dict[str, Any]) -> None:
     """One run's row file ``rows/<run_id>.json`` (NaN and inf as null), atomically."""
     folder = out / ROWS
     folder.mkdir(parents=True, exist_ok=True)
-    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
-    write_text_atomic(folder / f"{row['run_id']}.json", json.dumps(clean, allow_nan=False) + "\n")
+    write_text_atomic(folder / f"{row['run_id']}.json", json.dumps(clean_row(row), allow_nan=False) + "\n")
+
+
+def clean_row(row: dict[str, Any]) -> dict[str, Any]:
+    """The row with NaN and inf as None, so that it is valid JSON."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+
+
+def read_rows(out: Path) -> list[dict[str, Any]]:
+    """Every row file of ``out``, in the order of their names."""
+    return [json.loads(p.read_text(encoding="utf-8")) for p in sorted((Path(out) / ROWS).glob("*.json"))]
 
 
 def load_rows(out: Path):
+    """Every row file of ``out`` as a table."""
     import pandas as pd
 
-    rows = [json.loads(p.read_text(encoding="utf-8")) for p in sorted((Path(out) / ROWS).glob("*.json"))]
-    return pd.DataFrame(rows)
+    return pd.DataFrame(read_rows(out))
 
 
 def write_tables(out: Path, run_ids: set[str], point_keys: list[str], csv: bool = False):

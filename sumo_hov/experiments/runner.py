@@ -17,6 +17,7 @@ from typing import Any
 
 from sumo_hov import __version__
 from sumo_hov.analysis.events import write_events
+from sumo_hov.analysis.tables import clean_row
 from sumo_hov.analysis.trajectories import fcd_options, queue_kinds, write_trace
 from sumo_hov.control.controller import HovController
 from sumo_hov.control.geometry import MergeSite
@@ -98,13 +99,6 @@ def write_gui_settings(spec: NetworkSpec, folder: Path) -> Path:
     return path
 
 
-def _clean(value: Any) -> Any:
-    """NaN and inf become None, so results are valid JSON."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def prepare(scenario: Scenario, out: Path) -> tuple[NetworkSpec, Path]:
     """Write network, routes and .sumocfg of a scenario into ``out`` (marked incomplete)."""
     RunFolder(out).start()
@@ -158,7 +152,7 @@ def run_scenario(
         sumo_hov_version=__version__,
     )
     write_events(out / EVENTS, ctrl.events)
-    result = {k: _clean(v) for k, v in result.items()}
+    result = clean_row(result)  # NaN and inf as None: valid JSON
     RunFolder(out).finish(result)
     return result
 

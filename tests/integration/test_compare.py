@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 
 from sumo_hov.experiments import compare
-from sumo_hov.experiments.compare import METRICS, Comparison, run_comparison
+from sumo_hov.experiments.compare import Comparison, run_comparison
+from sumo_hov.experiments.compare_tables import COLUMNS
 from sumo_hov.scenario.config import Scenario
 
 CASES = ["sumo_krauss", "sumo_acc", "hov_tv0", "hov_tv2.5"]
@@ -61,10 +62,10 @@ def test_the_same_mainline_demand_reaches_every_case(compared):
 
 def test_the_table_holds_every_case_and_metric_with_intervals_and_paired_differences(compared):
     _, out, table, text, _ = compared
-    assert len(table) == len(CASES) * len(METRICS)
-    assert set(table["metric"]) == {key for key, _, _ in METRICS}
+    assert len(table) == len(CASES) * len(COLUMNS)
+    assert set(table["metric"]) == {key for key, _, _ in COLUMNS}
     assert (table["n"] == 2).all()
-    core = table[table["metric"].isin(["t_ave_s", "merge_rate_per_s", "collisions"])]
+    core = table[table["metric"].isin(["trip_delay_s", "merge_rate_per_s", "collisions"])]
     assert core["mean"].notna().all() and core["ci95"].notna().all()
     ref = table[table["case"] == "hov_tv2.5"]
     assert (ref["diff_mean"].fillna(0.0) == 0.0).all()

@@ -10,7 +10,9 @@ from scipy import stats
 
 from sumo_hov.analysis.observe import LaneAccounting
 from sumo_hov.experiments.baseline import METHODS, ramp_routes_xml
-from sumo_hov.experiments.compare import Comparison, best_tv, markdown, parse_list, ramp_delays, summary_table
+from sumo_hov.experiments.compare import ramp_delays
+from sumo_hov.experiments.compare_tables import COLUMNS, best_tv, markdown, summary_table
+from sumo_hov.experiments.comparison import Comparison, parse_list
 from sumo_hov.model.params import ConfigError
 from sumo_hov.scenario.config import Scenario
 from sumo_hov.scenario.demand import platoon_schedule, ramp_arrivals, routes_xml, streams
@@ -119,19 +121,15 @@ def _results() -> pd.DataFrame:
         for seed, noise in zip((11, 12, 13), (0.0, 1.0, 2.5), strict=True):
             row = {"case": case, "kind": kind, "method": kind == "sumo" and case or "", "t_v": t_v,
                    "role": "evaluation", "seed": seed, "status": "done"}  # fmt: skip
-            from sumo_hov.experiments.compare import METRICS
-
-            row.update({key: base + noise for key, _, _ in METRICS})
+            row.update({key: base + noise for key, _, _ in COLUMNS})
             rows.append(row)
     return pd.DataFrame(rows)
 
 
 def test_the_table_has_every_case_and_metric_with_intervals_and_paired_differences():
-    from sumo_hov.experiments.compare import METRICS
-
     table = summary_table(_results(), "hov_tv2.5")
-    assert len(table) == 3 * len(METRICS)
-    row = table[(table.case == "sumo_acc") & (table.metric == "t_ave_s")].iloc[0]
+    assert len(table) == 3 * len(COLUMNS)
+    row = table[(table.case == "sumo_acc") & (table.metric == "trip_delay_s")].iloc[0]
     values = np.array([30.0, 31.0, 32.5])
     assert row["mean"] == pytest.approx(values.mean())
     assert row["ci95"] == pytest.approx(stats.t.ppf(0.975, 2) * values.std(ddof=1) / math.sqrt(3))
@@ -271,7 +269,7 @@ def test_a_mainline_av_moved_onto_the_acceleration_lane_neither_merges_nor_fails
 
 
 def test_a_cases_run_id_ignores_neutral_keys_at_their_defaults():
-    from sumo_hov.experiments.compare import Case, case_run_id
+    from sumo_hov.experiments.comparison import Case, case_run_id
     from sumo_hov.scenario.config import Scenario
 
     base = Scenario()
@@ -296,3 +294,24 @@ def test_one_tripinfo_parser_serves_the_run_and_the_comparison_and_drops_removed
     assert trips.step_delay.tolist() == pytest.approx([60 - 1900 / 38.0, 62 - 1900 / 38.0])
     assert trips.completed().records() == [("av.0", 2.0, 1.5, 0.5)]
     assert read_trips(tmp_path / "trips.xml", "nobody", 38.0).completed().records() == []
+
+
+def test_the_comparisons_trip_delay_is_a_metric_of_its_own_beside_t_ave():
+    from sumo_hov.analysis.registry import BY_KEY, keys
+
+    trip, t_ave = BY_KEY["trip_delay_s"], BY_KEY["t_ave_s"]
+    assert "departDelay" in trip.description and "departDelay" not in t_ave.description
+    assert trip.short != t_ave.short and trip.label != t_ave.label
+    assert "trip_delay_s" in keys("compare") and "t_ave_s" not in keys("compare")
+    assert "trip_delay_s" not in keys("sweep") + keys("cli") + keys("result")
+
+
+def test_the_comparisons_table_and_figure_draw_their_metrics_from_the_registry():
+    from sumo_hov.analysis.registry import BY_KEY, keys
+    from sumo_hov.experiments.compare_tables import LOG_SCALE, PANELS
+
+    assert [key for key, _, _ in COLUMNS] == list(keys("compare"))
+    assert set(PANELS) <= set(keys("compare")) and set(LOG_SCALE) <= set(PANELS)
+    labels = {key: label for key, label, _ in COLUMNS}
+    assert labels["failed_merges"] == "failed merges" and labels["a_tot"] == BY_KEY["a_tot"].short
+    assert dict((k, f) for k, _, f in COLUMNS)["collisions"] == ".1f"  # a count's mean over seeds

@@ -1,0 +1,164 @@
+"""The tables and the figure of ``sumo-hov compare``: every run's row, the tidy table of means,
+95% intervals and paired differences per case and metric, its Markdown, and the bars.
+
+The compared metrics, their labels and formats are the registry's
+(:func:`sumo_hov.analysis.registry.compare_columns`); table and figure show the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sumo_hov.analysis.registry import compare_columns
+from sumo_hov.analysis.tables import read_rows
+from sumo_hov.experiments.comparison import Comparison
+from sumo_hov.files import atomic_write, write_text_atomic
+from sumo_hov.model.params import ConfigError
+
+RESULTS, TABLE, FIGURE = "results.parquet", "table.parquet", "compare"
+COLUMNS = compare_columns()
+"""The compared metrics: key, label, format of a mean over seeds (docs/BASELINES.md defines each)."""
+CHOSEN_ON = "trip_delay_s"
+"""The metric the best T_v of the grid is chosen on."""
+PANELS = (CHOSEN_ON, "a_tot", "d_tot", "merge_rate_per_s", "ramp_delay_s", "collisions")
+"""The metrics of the figure's six panels."""
+LOG_SCALE = {CHOSEN_ON: 0.01, "collisions": 1.0}
+"""Panels on a symmetric log scale (sumo-hov's trip delay is ~0.01 s, SUMO's hundreds) and its linear range."""
+
+
+def load_results(out: Path, specs: list[dict[str, Any]]):
+    """The rows of this comparison's runs, one per run (failed ones included)."""
+    import pandas as pd
+
+    ids = {s["row"]["run_id"] for s in specs}
+    frame = pd.DataFrame([r for r in read_rows(out) if r["run_id"] in ids])
+    order = {s["row"]["run_id"]: k for k, s in enumerate(specs)}
+    frame["_order"] = frame["run_id"].map(order)
+    return frame.sort_values("_order").drop(columns="_order").reset_index(drop=True)
+
+
+def best_tv(results, use_role: str) -> float:
+    """T_v of the grid with the lowest mean trip delay over the runs of ``use_role`` (ties: the lower)."""
+    hov = results[(results["kind"] == "hov") & (results["role"] == use_role) & (results["status"] == "done")]
+    means = hov.groupby("t_v")[CHOSEN_ON].mean().sort_index().dropna()
+    return float(means.idxmin()) if len(means) else math.nan
+
+
+def interval(values) -> tuple[float, float, float, int]:
+    """Mean, standard deviation, 95% t-interval half-width and count of finite values."""
+    from scipy import stats
+
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    n = v.size
+    if n == 0:
+        return math.nan, math.nan, math.nan, 0
+    sd = float(v.std(ddof=1)) if n > 1 else math.nan
+    half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)) if n > 1 else math.nan
+    return float(v.mean()), sd, half, n
+
+
+def summary_table(results, reference: str):
+    """Tidy: one row per case and metric, with the mean, sd, 95% half-width over the evaluation
+    seeds, and the paired difference to ``reference`` (same seed) with its 95% half-width."""
+    import pandas as pd
+
+    ev = results[(results["role"] == "evaluation") & (results["status"] == "done")]
+    ref = ev[ev["case"] == reference].set_index("seed")
+    rows = []
+    for case, group in ev.groupby("case", sort=False):
+        g = group.set_index("seed")
+        for key, _, _ in COLUMNS:
+            mean, sd, half, n = interval(pd.to_numeric(g[key], errors="coerce").tolist())
+            paired = pd.to_numeric(g[key], errors="coerce") - pd.to_numeric(ref[key], errors="coerce")
+            d_mean, _, d_half, d_n = interval(paired.dropna().tolist())
+            rows.append({"case": case, "kind": g["kind"].iloc[0], "method": g["method"].iloc[0],
+                         "t_v": g["t_v"].iloc[0], "metric": key, "n": n, "mean": mean, "sd": sd, "ci95": half,
+                         "reference": reference, "diff_mean": d_mean, "diff_ci95": d_half,
+                         "n_pairs": d_n})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _cell(mean: float, half: float, fmt: str) -> str:
+    if not math.isfinite(mean):
+        return "n/a"
+    return format(mean, fmt) + ("" if not math.isfinite(half) else f" ± {format(half, fmt)}")
+
+
+def markdown(table, comparison: Comparison, best: float, reference: str) -> str:
+    """The table (mean ± 95% half-width) and the paired differences to the reference case."""
+    labels = {key: (label, fmt) for key, label, fmt in COLUMNS}
+    best_case = f"hov_tv{best:g}"
+    biased = "the same seeds (optimistic)" if not comparison.select_seeds else f"{comparison.select_seeds} other seeds"
+    head = "| case | " + " | ".join(labels[k][0] for k, _, _ in COLUMNS) + " |"
+    chosen = f"{best:g} s (`{best_case}`), chosen on {biased}" if math.isfinite(best) else "none (no run finished)"
+    lines = [f"{comparison.seeds} seeds x {comparison.base.run.duration:g} s; mean ± 95% half-width over the seeds; "
+             f"best T_v of the grid = {chosen}.", "", head,
+             "|---" * (len(COLUMNS) + 1) + "|"]  # fmt: skip
+    for case, group in table.groupby("case", sort=False):
+        g = group.set_index("metric")
+        name = f"**{case}** (best)" if case == best_case else case
+        cells = [_cell(g.loc[k, "mean"], g.loc[k, "ci95"], labels[k][1]) for k, _, _ in COLUMNS]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", f"Paired differences to `{reference}` (same seeds; mean ± 95% half-width):", "", head,
+              "|---" * (len(COLUMNS) + 1) + "|"]  # fmt: skip
+    for case, group in table.groupby("case", sort=False):
+        if case == reference:
+            continue
+        g = group.set_index("metric")
+        cells = [_cell(g.loc[k, "diff_mean"], g.loc[k, "diff_ci95"], labels[k][1]) for k, _, _ in COLUMNS]
+        lines.append(f"| {case} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(table, out: Path, best: float) -> list[Path]:
+    """Bars with 95% intervals of six metrics, one bar per case."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = {key: label for key, label, _ in COLUMNS}
+    cases = list(dict.fromkeys(table["case"]))
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
+    for ax, key in zip(axes.flat, PANELS, strict=True):
+        sub = table[table["metric"] == key].set_index("case").reindex(cases)
+        colors = ["tab:gray" if k == "sumo" else ("tab:red" if c == f"hov_tv{best:g}" else "tab:blue")
+                  for c, k in zip(cases, sub["kind"], strict=True)]  # fmt: skip
+        ax.bar(range(len(cases)), sub["mean"].fillna(0.0), yerr=sub["ci95"].fillna(0.0), color=colors, capsize=3)
+        ax.set_xticks(range(len(cases)), cases, rotation=60, ha="right", fontsize=8)
+        ax.set_title(labels[key])
+        if key in LOG_SCALE and (sub["mean"] > 0).any():
+            ax.set_yscale("symlog", linthresh=LOG_SCALE[key])
+            ax.set_title(f"{labels[key]} (log above {LOG_SCALE[key]:g})")
+    fig.suptitle("SUMO's own merging (grey) and sumo-hov (blue; best T_v red): mean and 95% interval")
+    paths = [out / f"{FIGURE}.png", out / f"{FIGURE}.svg"]
+    for path in paths:
+        fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def write_outputs(comparison: Comparison, out: Path, specs: list[dict[str, Any]]):
+    """results.parquet/.csv (one row per run), table.parquet/.csv (tidy), table.md, the figure."""
+    results = load_results(out, specs)
+    if results.empty or not (results["status"] == "done").any():
+        raise ConfigError(f"{out}: no finished run to compare")
+    reference = f"hov_tv{comparison.base.model.t_v:g}"
+    best = best_tv(results, "selection" if comparison.select_seeds else "evaluation")
+    table = summary_table(results, reference)
+    table["best"] = table["case"] == f"hov_tv{best:g}"
+    for frame, name in ((results, RESULTS), (table, TABLE)):
+        atomic_write(out / name, frame.to_parquet)
+        atomic_write(out / name.replace(".parquet", ".csv"), lambda p, f=frame: f.to_csv(p, index=False))
+    text = markdown(table, comparison, best, reference)
+    write_text_atomic(out / "table.md", text)
+    plot(table, out, best)
+    kept = results[(results["role"] == "evaluation") & (results["seed_index"] == 0)] if comparison.keep_runs else None
+    if kept is not None:
+        lines = [f"{case}\t{out / 'runs' / rid}" for case, rid in zip(kept["case"], kept["run_id"], strict=True)]
+        write_text_atomic(out / "kept_runs.tsv", "case\trun_folder\n" + "\n".join(lines) + "\n")
+    return table, text, results
