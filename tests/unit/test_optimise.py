@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from sumo_hov.experiments.optimise import compare, frame, search
+from sumo_hov.experiments.search import compare, frame, search
 
 
 def crn_function(x0: float, seed_sd: float = 0.5, own_sd: float = 0.02, curvature: float = 1.0, rng_seed: int = 0):
@@ -76,7 +76,7 @@ def test_without_crn_the_same_noise_needs_far_more_seeds_to_resolve_the_same_dif
 
 
 def test_a_metric_without_any_finite_value_stops_the_search_with_a_search_error():
-    from sumo_hov.experiments.optimise import SearchError
+    from sumo_hov.experiments.search import SearchError
 
     with pytest.raises(SearchError):
         search(lambda need: {x: [math.nan] * n for x, n in need.items()}, 0.0, 1.0)
