@@ -157,22 +157,11 @@ def dask_executor(address: str | None) -> Callable[[list[dict], float], Iterable
     ``distributed.scheduler.allowed-failures`` retries on other workers) is a failed row; a
     lost scheduler stops the sweep with a ClusterError."""
     try:
-        from concurrent.futures import CancelledError
-
-        from dask.distributed import Client, LocalCluster, as_completed
-        from distributed import KilledWorker
+        from dask.distributed import Client, LocalCluster
     except ImportError:
         raise ConfigError('--dask needs Dask: pip install "sumo-hov[dask]"') from None
 
-    client = None
-    if address is not None:
-        try:
-            client = Client(address, timeout=f"{CONNECT_TIMEOUT_S:g}s")
-        except (OSError, TimeoutError) as err:
-            raise ClusterError(
-                f"cannot reach the Dask scheduler at {address[:80]} within {CONNECT_TIMEOUT_S:g} s "
-                f"({type(err).__name__}); nothing was run"
-            ) from None
+    client = None if address is None else _connect(address)
 
     def execute(specs: list[dict], timeout_s: float) -> Iterable[dict]:
         nonlocal client
@@ -186,21 +175,44 @@ def dask_executor(address: str | None) -> Callable[[list[dict], float], Iterable
                                    processes=True, dashboard_address=None)  # fmt: skip
             client = Client(cluster)
         try:
-            futures = {client.submit(run_in_subprocess, spec, timeout_s, pure=False): spec for spec in specs}
-            for fut in as_completed(futures):
-                try:
-                    yield fut.result()
-                except KilledWorker as err:
-                    yield failed_row(futures[fut], f"Dask gave up on the run: {err}"[:300], 0.0)
-                except Exception as err:  # noqa: BLE001 - a lost scheduler cancels every future
-                    if client.status == "running" and not isinstance(err, CancelledError):
-                        yield failed_row(futures[fut], f"{type(err).__name__}: {err}"[:300], 0.0)
-                        continue
-                    raise ClusterError(f"lost the Dask scheduler during the sweep ({type(err).__name__}: "
-                                       f"{str(err)[:120]}); rows written so far are kept") from None  # fmt: skip
+            yield from _dask_rows(client, specs, timeout_s)
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
 
     return execute
+
+
+def _connect(address: str) -> Any:
+    """A Dask client of the scheduler at ``address``, or a ClusterError."""
+    from dask.distributed import Client
+
+    try:
+        return Client(address, timeout=f"{CONNECT_TIMEOUT_S:g}s")
+    except (OSError, TimeoutError) as err:
+        raise ClusterError(
+            f"cannot reach the Dask scheduler at {address[:80]} within {CONNECT_TIMEOUT_S:g} s "
+            f"({type(err).__name__}); nothing was run"
+        ) from None
+
+
+def _dask_rows(client: Any, specs: list[dict], timeout_s: float) -> Iterable[dict]:
+    """Each run's row as its task ends; a run Dask gave up on, or whose task failed, is a failed row."""
+    from concurrent.futures import CancelledError
+
+    from dask.distributed import as_completed
+    from distributed import KilledWorker
+
+    futures = {client.submit(run_in_subprocess, spec, timeout_s, pure=False): spec for spec in specs}
+    for fut in as_completed(futures):
+        try:
+            yield fut.result()
+        except KilledWorker as err:
+            yield failed_row(futures[fut], f"Dask gave up on the run: {err}"[:300], 0.0)
+        except Exception as err:  # noqa: BLE001 - a lost scheduler cancels every future
+            if client.status == "running" and not isinstance(err, CancelledError):
+                yield failed_row(futures[fut], f"{type(err).__name__}: {err}"[:300], 0.0)
+                continue
+            raise ClusterError(f"lost the Dask scheduler during the sweep ({type(err).__name__}: "
+                               f"{str(err)[:120]}); rows written so far are kept") from None  # fmt: skip

@@ -169,60 +169,25 @@ def _check_distinct(runs: list[RunSpec]) -> None:
 def load_sweep(path: str | Path) -> Sweep:
     """Load and validate a sweep file; every run's scenario is validated up front."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{path}: invalid TOML: {err}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not UTF-8 text, not a sweep file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a directory, not a sweep file") from None
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
+    source, data = _read(path)
     unknown = set(data) - SWEEP_KEYS
     if unknown:
         raise ConfigError(
             f"{path}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(SWEEP_KEYS))})"
         )
-    base_name = data.get("base", "default")
-    if not isinstance(base_name, str) or not base_name.strip():
-        raise ConfigError(f'{path}: base: expected a scenario file name or "default", got {show(base_name)}')
-    try:
-        base = Scenario() if base_name == "default" else load_scenario(path.parent / base_name)
-    except ConfigError as err:
-        raise ConfigError(f"{path}: base: {err}") from None
-    seeds, base_seed = data.get("seeds", 1), data.get("base_seed", 1)
-    for key, value in (("seeds", seeds), ("base_seed", base_seed)):
-        if not isinstance(value, int) or isinstance(value, bool) or value < (1 if key == "seeds" else 0):
-            lowest = 1 if key == "seeds" else 0
-            raise ConfigError(f"{path}: {key}: expected a whole number >= {lowest}, got {show(value)}")
-    timeout = data.get("timeout_s", 0.0)
-    if not isinstance(timeout, int | float) or isinstance(timeout, bool) or not math.isfinite(timeout) or timeout < 0:
-        raise ConfigError(f"{path}: timeout_s: expected a finite number of seconds >= 0 (0: automatic), got "
-                          f"{show(timeout)}")  # fmt: skip
-    fixed = data.get("set", {})
-    quick = data.get("quick", {})
-    for name, table in (("set", fixed), ("quick", quick)):
-        if not isinstance(table, dict):
-            raise ConfigError(f"{path}: [{name}] must be a table")
-    fixed, quick = flatten(fixed), flatten(quick)
+    base = _base(data.get("base", "default"), path)
+    seeds, base_seed, timeout = _counts(data, path)
+    fixed, quick = (_table(data, name, path) for name in ("set", "quick"))
     grid = data.get("grid")
     grid = _check_grid(flatten(grid) if isinstance(grid, dict) else grid, str(path))
     variants = data.get("variants", {})
     if isinstance(variants, dict):
         variants = {name: flatten(v) if isinstance(v, dict) else v for name, v in variants.items()}
     variants = _check_variants(variants, grid, str(path))
-    for where, table in (("set", fixed), ("quick", quick), ("grid", grid), *(
-        (f"variants.{n}", v) for n, v in variants.items()
-    )):  # fmt: skip
-        for key in table:
-            if key != "seeds" and _is_seed(key):
-                raise ConfigError(
-                    f"{path}: {where}.{key}: the runs' seeds come from `seeds` and `base_seed` (each point runs "
-                    "`seeds` seeds derived from `base_seed`); a seed cannot be set or swept"
-                )
+    _check_no_seed(
+        path, {"set": fixed, "quick": quick, "grid": grid, **{f"variants.{n}": v for n, v in variants.items()}}
+    )
     figure = str(data.get("figure", ""))
-    source = path.read_text(encoding="utf-8")
     sweep = Sweep(path.stem, base, grid, seeds, base_seed, figure, fixed, quick, float(timeout), source, variants)
     try:
         runs = sweep.runs()  # validates every combination
@@ -233,3 +198,61 @@ def load_sweep(path: str | Path) -> Sweep:
     except ConfigError as err:
         raise ConfigError(f"{path}: {err}") from None
     return sweep
+
+
+def _read(path: Path) -> tuple[str, dict[str, Any]]:
+    """The sweep file's text and its TOML."""
+    try:
+        source = path.read_text(encoding="utf-8")
+        return source, tomllib.loads(source)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: invalid TOML: {err}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not UTF-8 text, not a sweep file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a sweep file") from None
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+
+
+def _base(name: Any, path: Path) -> Scenario:
+    """The base scenario: a scenario file beside the sweep file, or "default" (the embedded one)."""
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError(f'{path}: base: expected a scenario file name or "default", got {show(name)}')
+    try:
+        return Scenario() if name == "default" else load_scenario(path.parent / name)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: base: {err}") from None
+
+
+def _counts(data: dict[str, Any], path: Path) -> tuple[int, int, float]:
+    """``seeds`` (>= 1), ``base_seed`` (>= 0) and ``timeout_s`` (finite, >= 0; 0: automatic)."""
+    seeds, base_seed = data.get("seeds", 1), data.get("base_seed", 1)
+    for key, value in (("seeds", seeds), ("base_seed", base_seed)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < (1 if key == "seeds" else 0):
+            lowest = 1 if key == "seeds" else 0
+            raise ConfigError(f"{path}: {key}: expected a whole number >= {lowest}, got {show(value)}")
+    timeout = data.get("timeout_s", 0.0)
+    if not isinstance(timeout, int | float) or isinstance(timeout, bool) or not math.isfinite(timeout) or timeout < 0:
+        raise ConfigError(f"{path}: timeout_s: expected a finite number of seconds >= 0 (0: automatic), got "
+                          f"{show(timeout)}")  # fmt: skip
+    return seeds, base_seed, timeout
+
+
+def _table(data: dict[str, Any], name: str, path: Path) -> dict[str, Any]:
+    """The table ``[name]`` (``set`` or ``quick``), flattened to qualified keys."""
+    table = data.get(name, {})
+    if not isinstance(table, dict):
+        raise ConfigError(f"{path}: [{name}] must be a table")
+    return flatten(table)
+
+
+def _check_no_seed(path: Path, tables: dict[str, dict[str, Any]]) -> None:
+    """A run's seed is derived from ``seeds`` and ``base_seed``: no table may set or sweep it."""
+    for where, table in tables.items():
+        for key in table:
+            if key != "seeds" and _is_seed(key):
+                raise ConfigError(
+                    f"{path}: {where}.{key}: the runs' seeds come from `seeds` and `base_seed` (each point runs "
+                    "`seeds` seeds derived from `base_seed`); a seed cannot be set or swept"
+                )
