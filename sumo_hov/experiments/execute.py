@@ -14,19 +14,17 @@ from __future__ import annotations
 import json
 import os
 import socket
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from sumo_hov.analysis.tables import ROWS, write_row
 from sumo_hov.experiments import executors
+from sumo_hov.experiments.executors import Executor
 from sumo_hov.files import OutputError
 from sumo_hov.model.params import ConfigError
 from sumo_hov.scenario.config import Scenario
-
-Executor = Callable[[list[dict[str, Any]], float], Iterable[dict[str, Any]]]
-"""Runs specs with a per-run time limit [s]; yields each run's row as it ends."""
 
 _SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
 

@@ -12,14 +12,18 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterable
+from concurrent import futures
 from pathlib import Path
 from typing import Any
 
+import sumo_hov
 from sumo_hov.files import exit_status
 from sumo_hov.model.params import ConfigError
 
 TMP_DIR = ".tmp"
 """Folder, beside the run folders of a sweep, of the specs, rows and locks of the runs in flight."""
+Executor = Callable[[list[dict[str, Any]], float], Iterable[dict[str, Any]]]
+"""Runs specs with a per-run time limit [s]; yields each run's row as it ends."""
 PARENT_ENV = "SUMO_HOV_PARENT_PID"
 """The PID a worker watches: when that process is gone, the worker stops (sumo_hov.experiments.worker)."""
 
@@ -28,8 +32,6 @@ def worker_command(spec_path: str, row_path: str) -> tuple[list[str], dict[str, 
     """The worker's command line and environment: the package this process imported, not
     whatever ``sumo_hov`` the current folder holds (``-P``: nothing is put before the path;
     the parent's package root comes first on ``PYTHONPATH``)."""
-    import sumo_hov
-
     root = str(Path(sumo_hov.__file__).resolve().parent.parent)
     env = dict(os.environ)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
@@ -124,18 +126,18 @@ def failed_row(spec: dict[str, Any], error: str, wall: float) -> dict[str, Any]:
     return {**spec["row"], "status": "failed", "error": error, "wall_time_s": wall}
 
 
-def local_executor(jobs: int) -> Callable[[list[dict], float], Iterable[dict]]:
-    from concurrent.futures import ThreadPoolExecutor, as_completed
+def local_executor(jobs: int) -> Executor:
+    """Runs on a local pool of ``jobs`` child processes, one per run."""
 
     def execute(specs: list[dict], timeout_s: float) -> Iterable[dict]:
         # threads only wait for the child processes, one per run
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(run_in_subprocess, spec, timeout_s) for spec in specs]
+        with futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+            running = [pool.submit(run_in_subprocess, spec, timeout_s) for spec in specs]
             try:
-                for fut in as_completed(futures):
+                for fut in futures.as_completed(running):
                     yield fut.result()
             finally:
-                for fut in futures:
+                for fut in running:
                     fut.cancel()
 
     return execute
@@ -150,7 +152,7 @@ CONNECT_TIMEOUT_S = 10.0
 """How long a sweep tries to reach a Dask scheduler before it fails."""
 
 
-def dask_executor(address: str | None) -> Callable[[list[dict], float], Iterable[dict]]:
+def dask_executor(address: str | None) -> Executor:
     """Runs as Dask tasks. With an ``address``, the scheduler is reached now (a ClusterError
     if it cannot be, before anything is written); without one, a local cluster is started when
     the runs start. A run whose task killed its Dask workers (Dask gives up after
@@ -199,20 +201,18 @@ def _connect(address: str) -> Any:
 
 def _dask_rows(client: Any, specs: list[dict], timeout_s: float) -> Iterable[dict]:
     """Each run's row as its task ends; a run Dask gave up on, or whose task failed, is a failed row."""
-    from concurrent.futures import CancelledError
-
     from dask.distributed import as_completed
     from distributed import KilledWorker
 
-    futures = {client.submit(run_in_subprocess, spec, timeout_s, pure=False): spec for spec in specs}
-    for fut in as_completed(futures):
+    tasks = {client.submit(run_in_subprocess, spec, timeout_s, pure=False): spec for spec in specs}
+    for fut in as_completed(tasks):
         try:
             yield fut.result()
         except KilledWorker as err:
-            yield failed_row(futures[fut], f"Dask gave up on the run: {err}"[:300], 0.0)
+            yield failed_row(tasks[fut], f"Dask gave up on the run: {err}"[:300], 0.0)
         except Exception as err:  # noqa: BLE001 - a lost scheduler cancels every future
-            if client.status == "running" and not isinstance(err, CancelledError):
-                yield failed_row(futures[fut], f"{type(err).__name__}: {err}"[:300], 0.0)
+            if client.status == "running" and not isinstance(err, futures.CancelledError):
+                yield failed_row(tasks[fut], f"{type(err).__name__}: {err}"[:300], 0.0)
                 continue
             raise ClusterError(f"lost the Dask scheduler during the sweep ({type(err).__name__}: "
                                f"{str(err)[:120]}); rows written so far are kept") from None  # fmt: skip

@@ -21,8 +21,10 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from sumo_hov.experiments.batch import BULKY, make_row
+from sumo_hov.experiments.compare import run_case
 from sumo_hov.experiments.executors import PARENT_ENV, failed_row, is_worker, run_lock_path
 from sumo_hov.experiments.runner import run_scenario
 from sumo_hov.files import write_text_atomic
@@ -106,29 +108,30 @@ def _take_over(path: Path, holder: tuple[str, int]) -> None:
 
 
 def main(spec_path: str, row_path: str) -> None:
+    """Run the spec at ``spec_path`` (a sweep's run, or a case of a comparison) and write its row
+    (metrics, or the error of a failed run) to ``row_path``."""
     parent = os.environ.get(PARENT_ENV)
     if parent and parent.isdigit():
         watch_parent(int(parent))
     spec = json.loads(Path(spec_path).read_text(encoding="utf-8"))
     started = time.perf_counter()
     try:
-        if "compare" in spec:  # a case of `sumo-hov compare` (its own metrics, sumo_hov.experiments.compare)
-            from sumo_hov.experiments.compare import run_case
-
-            with RunLock(Path(spec["out"])):
-                row = run_case(spec)
-            write_text_atomic(Path(row_path), json.dumps(row))
-            return
-        out = Path(spec["out"])
-        with RunLock(out):
-            result = run_scenario(scenario_from_mapping(spec["scenario"]), out)
-            row = make_row(spec, result)
-            if not spec.get("keep_files"):
-                for name in BULKY:
-                    (out / name).unlink(missing_ok=True)
+        with RunLock(Path(spec["out"])):
+            # a case of `sumo-hov compare` has its own metrics (sumo_hov.experiments.compare)
+            row = run_case(spec) if "compare" in spec else sweep_run(spec)
     except Exception as err:  # noqa: BLE001 - any failure of a run is recorded, the sweep goes on
         row = failed_row(spec, f"{type(err).__name__}: {err}", time.perf_counter() - started)
     write_text_atomic(Path(row_path), json.dumps(row))
+
+
+def sweep_run(spec: dict[str, Any]) -> dict[str, Any]:
+    """One run of a sweep: its row; its bulky files deleted unless the sweep keeps them."""
+    out = Path(spec["out"])
+    row = make_row(spec, run_scenario(scenario_from_mapping(spec["scenario"]), out))
+    if not spec.get("keep_files"):
+        for name in BULKY:
+            (out / name).unlink(missing_ok=True)
+    return row
 
 
 if __name__ == "__main__":
