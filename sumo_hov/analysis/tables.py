@@ -48,10 +48,15 @@ def write_tables(out: Path, run_ids: set[str], point_keys: list[str], csv: bool 
     results = results[results["run_id"].isin(run_ids)].sort_values(["point", "seed_index"]).reset_index(drop=True)
     summary = summarise(results, point_keys)
     for frame, name in ((results, RESULTS), (summary, SUMMARY)):
-        atomic_write(out / name, frame.to_parquet)
-        if csv:
-            atomic_write(out / name.replace(".parquet", ".csv"), lambda p, f=frame: f.to_csv(p, index=False))
+        write_frame(frame, out / name, csv=csv)
     return results
+
+
+def write_frame(frame, path: Path, csv: bool = True) -> None:
+    """``frame`` as Parquet at ``path`` and, with ``csv``, as CSV beside it, each atomically."""
+    atomic_write(path, frame.to_parquet)
+    if csv:
+        atomic_write(path.with_suffix(".csv"), lambda p: frame.to_csv(p, index=False))
 
 
 def summarise(results, keys: list[str]):

@@ -24,13 +24,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sumo_hov.experiments.runner import ROUTES, advance, write_sumocfg
+from sumo_hov.experiments.runner import ROUTES, advance, start_folder, write_sumocfg
 from sumo_hov.experiments.runner import sumo_options as hov_options
-from sumo_hov.files import RunFolder
 from sumo_hov.scenario.config import Scenario, to_toml
-from sumo_hov.scenario.demand import platoon_schedule, ramp_arrivals, streams, write_routes
+from sumo_hov.scenario.demand import ramp_arrivals, streams, write_routes
 from sumo_hov.scenario.ids import MAIN_PREFIX, RAMP_ROUTE, RAMP_TYPE
-from sumo_hov.scenario.network import NetworkSpec, build_network
+from sumo_hov.scenario.network import NetworkSpec
 from sumo_hov.sumo.session import Session
 
 RAMP_ROUTES = "ramp.rou.xml"
@@ -131,13 +130,10 @@ def prepare(scenario: Scenario, method: SumoMethod, out: Path) -> tuple[NetworkS
 
     The mainline AVs keep their scheduled departures and positions, but with SUMO's insertion
     checks: once a queue reaches back to the network's start, SUMO delays their insertion (the
-    delay counts in t_ave) instead of placing them into the queue at v_max (which collides).
+    delay counts in the comparison's ``trip_delay_s``) instead of placing them into the queue at
+    v_max (which collides).
     Under sumo-hov no insertion is ever delayed (``max_depart_delay_s`` = 0)."""
-    RunFolder(out).start()
-    spec = NetworkSpec(scenario.geometry)
-    build_network(spec, out)
-    rng = streams(scenario.run.seed)["mainline"]
-    schedule = platoon_schedule(scenario.run.duration, scenario.demand, scenario.model, rng)
+    spec, schedule = start_folder(scenario, out)
     write_routes(out / ROUTES, scenario, spec, schedule, av_attrs=method.vtype_attrs(), insertion_checks=True)
     (out / RAMP_ROUTES).write_text(ramp_routes_xml(scenario, spec), encoding="utf-8")
     (out / "scenario.toml").write_text(to_toml(scenario), encoding="utf-8")

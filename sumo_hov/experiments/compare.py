@@ -34,7 +34,7 @@ from sumo_hov.experiments import baseline
 from sumo_hov.experiments.compare_tables import write_outputs
 from sumo_hov.experiments.comparison import DEFAULT_GRID, DEFAULT_SUMO, Case, Comparison, case_run_id, parse_list
 from sumo_hov.experiments.execute import claimed, executor_for, expected_run_s, recorded, run_rows
-from sumo_hov.experiments.runner import COLLISIONS, TRIPINFO, run_scenario
+from sumo_hov.experiments.runner import COLLISIONS, TRIPINFO, drop_files, run_scenario
 from sumo_hov.files import RunFolder
 from sumo_hov.model.stats import mean_or_nan
 from sumo_hov.scenario.config import Scenario, scenario_from_mapping
@@ -146,8 +146,7 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
     if info["kind"] == "sumo":
         RunFolder(out).finish({k: v for k, v in row.items()})
     if not spec.get("keep_files"):
-        for name in BULKY:
-            (out / name).unlink(missing_ok=True)
+        drop_files(out, BULKY)
     return row
 
 

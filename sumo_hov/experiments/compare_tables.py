@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 from sumo_hov.analysis.registry import compare_columns
-from sumo_hov.analysis.tables import read_rows
+from sumo_hov.analysis.tables import read_rows, write_frame
 from sumo_hov.experiments.comparison import Comparison
-from sumo_hov.files import atomic_write, write_text_atomic
+from sumo_hov.files import write_text_atomic
 from sumo_hov.model.params import ConfigError
 
 RESULTS, TABLE, FIGURE = "results.parquet", "table.parquet", "compare"
@@ -152,8 +152,7 @@ def write_outputs(comparison: Comparison, out: Path, specs: list[dict[str, Any]]
     table = summary_table(results, reference)
     table["best"] = table["case"] == f"hov_tv{best:g}"
     for frame, name in ((results, RESULTS), (table, TABLE)):
-        atomic_write(out / name, frame.to_parquet)
-        atomic_write(out / name.replace(".parquet", ".csv"), lambda p, f=frame: f.to_csv(p, index=False))
+        write_frame(frame, out / name)
     text = markdown(table, comparison, best, reference)
     write_text_atomic(out / "table.md", text)
     plot(table, out, best)

@@ -7,8 +7,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from sumo_hov.analysis.tables import write_frame
 from sumo_hov.experiments.search import SearchResult, frame
-from sumo_hov.files import atomic_write
 
 
 def plot(result: SearchResult, param: str, metric: str, stem: Path) -> list[Path]:
@@ -35,10 +35,8 @@ def plot(result: SearchResult, param: str, metric: str, stem: Path) -> list[Path
 
 def write(result: SearchResult, key: str, metric: str, folder: Path) -> list[Path]:
     """The curve of one search as ``optimise_<metric>`` Parquet, CSV, PNG and SVG in ``folder``."""
-    table = frame(result, key, metric)
     stem = folder / f"optimise_{metric}"
-    atomic_write(stem.with_suffix(".parquet"), table.to_parquet)
-    atomic_write(stem.with_suffix(".csv"), lambda p: table.to_csv(p, index=False))
+    write_frame(frame(result, key, metric), stem.with_suffix(".parquet"))
     return [stem.with_suffix(".parquet"), *plot(result, key, metric, stem)]
 
 
@@ -65,8 +63,7 @@ def write_chart(chart: list[tuple[dict, SearchResult | None]], key: str, metric:
     """The design chart as ``chart_<metric>`` Parquet, CSV, PNG and SVG (:func:`plot_chart`)."""
     table = chart_frame(chart, key, metric)
     stem = out / f"chart_{metric}"
-    atomic_write(stem.with_suffix(".parquet"), table.to_parquet)
-    atomic_write(stem.with_suffix(".csv"), lambda p: table.to_csv(p, index=False))
+    write_frame(table, stem.with_suffix(".parquet"))
     over = [k.split(".", 1)[1] for k in chart[0][0]]
     maximise = any(r is not None and r.maximise for _, r in chart)
     return [stem.with_suffix(".parquet"), *plot_chart(table, over, key, metric, stem, maximise)]

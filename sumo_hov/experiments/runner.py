@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,15 @@ from sumo_hov.files import IncompleteRunError, RunFolder
 from sumo_hov.model.merge import min_merge_spacing
 from sumo_hov.model.stats import mean_or_nan, normalised_rms
 from sumo_hov.scenario.config import Scenario, to_toml
-from sumo_hov.scenario.demand import expected_flow, platoon_schedule, ramp_arrivals, streams, sumo_seed, write_routes
+from sumo_hov.scenario.demand import (
+    PlatoonSchedule,
+    expected_flow,
+    platoon_schedule,
+    ramp_arrivals,
+    streams,
+    sumo_seed,
+    write_routes,
+)
 from sumo_hov.scenario.ids import AV_TYPE, MAIN_PREFIX
 from sumo_hov.scenario.network import NET_FILE, NetworkSpec, build_network, merge_site
 from sumo_hov.sumo.outputs import count_collisions, read_trips
@@ -101,15 +109,27 @@ def write_gui_settings(spec: NetworkSpec, folder: Path) -> Path:
 
 def prepare(scenario: Scenario, out: Path) -> tuple[NetworkSpec, Path]:
     """Write network, routes and .sumocfg of a scenario into ``out`` (marked incomplete)."""
-    RunFolder(out).start()
-    spec = NetworkSpec(scenario.geometry)
-    build_network(spec, out)
-    rng = streams(scenario.run.seed)["mainline"]
-    schedule = platoon_schedule(scenario.run.duration, scenario.demand, scenario.model, rng)
+    spec, schedule = start_folder(scenario, out)
     write_routes(out / ROUTES, scenario, spec, schedule)
     (out / "scenario.toml").write_text(to_toml(scenario), encoding="utf-8")
     cfg = write_sumocfg(out, sumo_options(scenario))
     return spec, cfg
+
+
+def start_folder(scenario: Scenario, out: Path) -> tuple[NetworkSpec, PlatoonSchedule]:
+    """Mark ``out`` incomplete, build the network there and draw the seed's mainline platoons
+    (Eqs. 17-18), the same under the controller and under SUMO's own merging."""
+    RunFolder(out).start()
+    spec = NetworkSpec(scenario.geometry)
+    build_network(spec, out)
+    rng = streams(scenario.run.seed)["mainline"]
+    return spec, platoon_schedule(scenario.run.duration, scenario.demand, scenario.model, rng)
+
+
+def drop_files(out: Path, names: Iterable[str]) -> None:
+    """Delete a finished run's bulky files once its metrics are read (a sweep keeps its rows)."""
+    for name in names:
+        (out / name).unlink(missing_ok=True)
 
 
 def run_scenario(

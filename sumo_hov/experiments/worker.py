@@ -26,7 +26,7 @@ from typing import Any
 from sumo_hov.experiments.batch import BULKY, make_row
 from sumo_hov.experiments.compare import run_case
 from sumo_hov.experiments.executors import PARENT_ENV, failed_row, is_worker, run_lock_path
-from sumo_hov.experiments.runner import run_scenario
+from sumo_hov.experiments.runner import drop_files, run_scenario
 from sumo_hov.files import write_text_atomic
 from sumo_hov.scenario.config import scenario_from_mapping
 
@@ -129,8 +129,7 @@ def sweep_run(spec: dict[str, Any]) -> dict[str, Any]:
     out = Path(spec["out"])
     row = make_row(spec, run_scenario(scenario_from_mapping(spec["scenario"]), out))
     if not spec.get("keep_files"):
-        for name in BULKY:
-            (out / name).unlink(missing_ok=True)
+        drop_files(out, BULKY)
     return row
 
 
