@@ -1,15 +1,19 @@
-"""A sweep's tables: one row file per run, results (one row per run) and summary (mean, sd and
-95% confidence half-width per point), written atomically."""
+"""Tables of runs: one row file per run, a sweep's results (one row per run) and summary (mean,
+sd and 95% confidence half-width per point), written atomically; the comparison and the
+optimiser write their tables through :func:`write_frame` too."""
 
 from __future__ import annotations
 
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sumo_hov.analysis.registry import keys
 from sumo_hov.files import atomic_write, write_text_atomic
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 ROWS = "rows"
 RESULTS = "results.parquet"
@@ -35,14 +39,14 @@ def read_rows(out: Path) -> list[dict[str, Any]]:
     return [json.loads(p.read_text(encoding="utf-8")) for p in sorted((Path(out) / ROWS).glob("*.json"))]
 
 
-def load_rows(out: Path):
+def load_rows(out: Path) -> pd.DataFrame:
     """Every row file of ``out`` as a table."""
     import pandas as pd
 
     return pd.DataFrame(read_rows(out))
 
 
-def write_tables(out: Path, run_ids: set[str], point_keys: list[str], csv: bool = False):
+def write_tables(out: Path, run_ids: set[str], point_keys: list[str], csv: bool = False) -> pd.DataFrame:
     """Write results (one row per run) and summary (mean, 95% CI per point) atomically."""
     results = load_rows(out)
     results = results[results["run_id"].isin(run_ids)].sort_values(["point", "seed_index"]).reset_index(drop=True)
@@ -52,14 +56,14 @@ def write_tables(out: Path, run_ids: set[str], point_keys: list[str], csv: bool 
     return results
 
 
-def write_frame(frame, path: Path, csv: bool = True) -> None:
+def write_frame(frame: pd.DataFrame, path: Path, csv: bool = True) -> None:
     """``frame`` as Parquet at ``path`` and, with ``csv``, as CSV beside it, each atomically."""
     atomic_write(path, frame.to_parquet)
     if csv:
         atomic_write(path.with_suffix(".csv"), lambda p: frame.to_csv(p, index=False))
 
 
-def summarise(results, keys: list[str]):
+def summarise(results: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """Mean, standard deviation, count and 95% confidence half-width per grid point."""
     import pandas as pd
     from scipy import stats

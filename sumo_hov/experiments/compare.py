@@ -24,8 +24,9 @@ tables and the figure :mod:`sumo_hov.experiments.compare_tables`'.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sumo_hov.analysis.observe import LaneAccounting
 from sumo_hov.analysis.tables import clean_row
@@ -42,6 +43,10 @@ from sumo_hov.scenario.demand import platoon_schedule, ramp_arrivals, streams
 from sumo_hov.scenario.ids import MAIN_PREFIX, RAMP_PREFIX
 from sumo_hov.scenario.network import NetworkSpec, merge_site
 from sumo_hov.sumo.outputs import count_collisions, read_trips, sumo_statistics
+from sumo_hov.sumo.session import Session
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "BULKY", "DEFAULT_GRID", "DEFAULT_SUMO", "STATISTICS", "Case", "Comparison", "case_run_id", "common_metrics",
@@ -54,7 +59,7 @@ BULKY = ("tripinfo.xml", "hov.rou.xml", "ramp.rou.xml", "collisions.xml", STATIS
 
 
 # --- one run (in the worker process) ----------------------------------------------------------
-def observer_for(scenario: Scenario):
+def observer_for(scenario: Scenario) -> tuple[LaneAccounting, Callable[[Session], None]]:
     """The observe-only accounting of a run on the generated network, and the per-step call
     that feeds it from a session."""
     site = merge_site(NetworkSpec(scenario.geometry))
@@ -64,7 +69,7 @@ def observer_for(scenario: Scenario):
     accounting = LaneAccounting(scenario.run.step_length, p.vehicle_length, p.d_max, frozenset(site.accel_lanes),
                                 ramp_prefix=RAMP_PREFIX)  # fmt: skip
 
-    def observe(session) -> None:
+    def observe(session: Session) -> None:
         rows = session.lane_states(lanes)
         accounting.step([(v, s, u) for v, lane, s, u in rows if lane in av],
                         [(v, lane, u) for v, lane, s, u in rows if lane not in av])  # fmt: skip
@@ -84,7 +89,7 @@ def ramp_delays(scenario: Scenario, ramp: list[tuple[str, float, float, float]])
     return [loss + max(0.0, depart - float(arrivals[int(vid.rpartition(".")[2])])) for vid, loss, depart, _ in ramp]
 
 
-def common_metrics(scenario: Scenario, out: Path, accounting) -> dict[str, Any]:
+def common_metrics(scenario: Scenario, out: Path, accounting: LaneAccounting) -> dict[str, Any]:
     """The compared metrics of a finished run, by one code path for every case."""
     t_max, v_max = scenario.run.duration, scenario.model.v_max
     schedule = platoon_schedule(t_max, scenario.demand, scenario.model, streams(scenario.run.seed)["mainline"])
@@ -154,8 +159,9 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
 def run_comparison(
     comparison: Comparison, out: Path, jobs: int | None = None, dask: str | None = None, dask_local: bool = False,
     retry_failed: bool = False, progress: bool = True,
-):  # fmt: skip
-    """Run every missing run into ``out`` and write the tables and the figure; return the table."""
+) -> tuple[pd.DataFrame, str, pd.DataFrame]:  # fmt: skip
+    """Run every missing run into ``out`` and write the tables and the figure; return the table,
+    its Markdown and every run's row."""
     out = Path(out)
     execute = executor_for(jobs, dask, dask_local, default_jobs=1)
     with claimed(out):

@@ -8,8 +8,9 @@ The compared metrics, their labels and formats are the registry's
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +19,9 @@ from sumo_hov.analysis.tables import read_rows, write_frame
 from sumo_hov.experiments.comparison import Comparison
 from sumo_hov.files import write_text_atomic
 from sumo_hov.model.params import ConfigError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 RESULTS, TABLE, FIGURE = "results.parquet", "table.parquet", "compare"
 COLUMNS = compare_columns()
@@ -30,7 +34,7 @@ LOG_SCALE = {CHOSEN_ON: 0.01, "collisions": 1.0}
 """Panels on a symmetric log scale (sumo-hov's trip delay is ~0.01 s, SUMO's hundreds) and its linear range."""
 
 
-def load_results(out: Path, specs: list[dict[str, Any]]):
+def load_results(out: Path, specs: list[dict[str, Any]]) -> pd.DataFrame:
     """The rows of this comparison's runs, one per run (failed ones included)."""
     import pandas as pd
 
@@ -41,14 +45,14 @@ def load_results(out: Path, specs: list[dict[str, Any]]):
     return frame.sort_values("_order").drop(columns="_order").reset_index(drop=True)
 
 
-def best_tv(results, use_role: str) -> float:
+def best_tv(results: pd.DataFrame, use_role: str) -> float:
     """T_v of the grid with the lowest mean trip delay over the runs of ``use_role`` (ties: the lower)."""
     hov = results[(results["kind"] == "hov") & (results["role"] == use_role) & (results["status"] == "done")]
     means = hov.groupby("t_v")[CHOSEN_ON].mean().sort_index().dropna()
     return float(means.idxmin()) if len(means) else math.nan
 
 
-def interval(values) -> tuple[float, float, float, int]:
+def interval(values: Iterable[float | None]) -> tuple[float, float, float, int]:
     """Mean, standard deviation, 95% t-interval half-width and count of finite values."""
     from scipy import stats
 
@@ -61,7 +65,7 @@ def interval(values) -> tuple[float, float, float, int]:
     return float(v.mean()), sd, half, n
 
 
-def summary_table(results, reference: str):
+def summary_table(results: pd.DataFrame, reference: str) -> pd.DataFrame:
     """Tidy: one row per case and metric, with the mean, sd, 95% half-width over the evaluation
     seeds, and the paired difference to ``reference`` (same seed) with its 95% half-width."""
     import pandas as pd
@@ -88,7 +92,7 @@ def _cell(mean: float, half: float, fmt: str) -> str:
     return format(mean, fmt) + ("" if not math.isfinite(half) else f" ± {format(half, fmt)}")
 
 
-def markdown(table, comparison: Comparison, best: float, reference: str) -> str:
+def markdown(table: pd.DataFrame, comparison: Comparison, best: float, reference: str) -> str:
     """The table (mean ± 95% half-width) and the paired differences to the reference case."""
     labels = {key: (label, fmt) for key, label, fmt in COLUMNS}
     best_case = f"hov_tv{best:g}"
@@ -114,7 +118,7 @@ def markdown(table, comparison: Comparison, best: float, reference: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(table, out: Path, best: float) -> list[Path]:
+def plot(table: pd.DataFrame, out: Path, best: float) -> list[Path]:
     """Bars with 95% intervals of six metrics, one bar per case."""
     import matplotlib
 
@@ -142,7 +146,9 @@ def plot(table, out: Path, best: float) -> list[Path]:
     return paths
 
 
-def write_outputs(comparison: Comparison, out: Path, specs: list[dict[str, Any]]):
+def write_outputs(
+    comparison: Comparison, out: Path, specs: list[dict[str, Any]]
+) -> tuple[pd.DataFrame, str, pd.DataFrame]:
     """results.parquet/.csv (one row per run), table.parquet/.csv (tidy), table.md, the figure."""
     results = load_results(out, specs)
     if results.empty or not (results["status"] == "done").any():

@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -118,7 +119,7 @@ def case_run_id(case: Case, scenario: Scenario) -> str:
     return "c" + hashlib.sha256(text.encode()).hexdigest()[:15]
 
 
-def parse_list(text: str, what: str, kind=float) -> tuple:
+def parse_list(text: str, what: str, kind: Callable[[str], Any] = float) -> tuple:
     """A comma-separated list from the command line (``0,1,2.5``); ConfigError names ``what``."""
     items = [item.strip() for item in text.split(",") if item.strip()]
     if not items:

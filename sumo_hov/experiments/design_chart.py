@@ -6,9 +6,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sumo_hov.analysis.tables import write_frame
 from sumo_hov.experiments.search import SearchResult, frame
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def plot(result: SearchResult, param: str, metric: str, stem: Path) -> list[Path]:
@@ -40,7 +44,7 @@ def write(result: SearchResult, key: str, metric: str, folder: Path) -> list[Pat
     return [stem.with_suffix(".parquet"), *plot(result, key, metric, stem)]
 
 
-def chart_frame(chart: list[tuple[dict, SearchResult | None]], key: str, metric: str):
+def chart_frame(chart: list[tuple[dict, SearchResult | None]], key: str, metric: str) -> pd.DataFrame:
     """One row per combination: its values, the optimum, its interval and the metric there
     (NaN where the search failed: no run gave a value)."""
     import pandas as pd
@@ -69,7 +73,9 @@ def write_chart(chart: list[tuple[dict, SearchResult | None]], key: str, metric:
     return [stem.with_suffix(".parquet"), *plot_chart(table, over, key, metric, stem, maximise)]
 
 
-def plot_chart(table, over: list[str], key: str, metric: str, stem: Path, maximise: bool = False) -> list[Path]:
+def plot_chart(
+    table: pd.DataFrame, over: list[str], key: str, metric: str, stem: Path, maximise: bool = False
+) -> list[Path]:
     """The optimum of ``key`` (bars: the interval of the optimum) against the first --over key,
     one series per value of the second (dodged sideways so that equal optima stay visible)."""
     import matplotlib

@@ -33,8 +33,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 Evaluate = Callable[[dict[float, int]], dict[float, list[float]]]
 """``{x: n_seeds}`` -> ``{x: [value at seed 0, 1, ..., n_seeds - 1]}`` (values may be NaN)."""
@@ -94,7 +98,9 @@ def _mean_ci(values: np.ndarray) -> tuple[float, float]:
     return float(values.mean()), _t95(len(values)) * float(values.std(ddof=1)) / math.sqrt(len(values))
 
 
-def compare(values: dict[float, list[float]], maximise: bool = False, first_round: dict[float, int] | None = None):
+def compare(
+    values: dict[float, list[float]], maximise: bool = False, first_round: dict[float, int] | None = None
+) -> tuple[float, list[Candidate]]:
     """The candidates' means, intervals and paired differences to the best; the best x."""
     sign = -1.0 if maximise else 1.0
     arrays = {x: sign * np.asarray(v, dtype=float) for x, v in values.items()}
@@ -208,7 +214,7 @@ def _refined(values: dict[float, list[float]], left: float, right: float, points
     return [*_grid(left, right, points, integer), *(x for x in values if left <= x <= right)]
 
 
-def frame(result: SearchResult, param: str, metric: str):
+def frame(result: SearchResult, param: str, metric: str) -> pd.DataFrame:
     """The search as a tidy table: one row per candidate."""
     import pandas as pd
 
@@ -221,7 +227,7 @@ def frame(result: SearchResult, param: str, metric: str):
     return pd.DataFrame(rows)
 
 
-def markdown(table) -> str:
+def markdown(table: pd.DataFrame) -> str:
     """The curve as a Markdown table: mean ± 95% CI and the paired difference to the best."""
     lines = ["| x | n | mean ± 95% CI | difference to the best ± 95% CI | |", "|---|---|---|---|---|"]
     for _, r in table.sort_values("x").iterrows():
