@@ -1,15 +1,19 @@
-"""A sweep's tables: one row file per run, results (one row per run) and summary (mean, sd and
-95% confidence half-width per point), written atomically."""
+"""Tables of runs: one row file per run, a sweep's results (one row per run) and summary (mean,
+sd and 95% confidence half-width per point), written atomically; the comparison and the
+optimiser write their tables through :func:`write_frame` too."""
 
 from __future__ import annotations
 
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sumo_hov.analysis.registry import keys
 from sumo_hov.files import atomic_write, write_text_atomic
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 ROWS = "rows"
 RESULTS = "results.parquet"
@@ -22,30 +26,44 @@ def write_row(out: Path, row: dict[str, Any]) -> None:
     """One run's row file ``rows/<run_id>.json`` (NaN and inf as null), atomically."""
     folder = out / ROWS
     folder.mkdir(parents=True, exist_ok=True)
-    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
-    write_text_atomic(folder / f"{row['run_id']}.json", json.dumps(clean, allow_nan=False) + "\n")
+    write_text_atomic(folder / f"{row['run_id']}.json", json.dumps(clean_row(row), allow_nan=False) + "\n")
 
 
-def load_rows(out: Path):
+def clean_row(row: dict[str, Any]) -> dict[str, Any]:
+    """The row with NaN and inf as None, so that it is valid JSON."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+
+
+def read_rows(out: Path) -> list[dict[str, Any]]:
+    """Every row file of ``out``, in the order of their names."""
+    return [json.loads(p.read_text(encoding="utf-8")) for p in sorted((Path(out) / ROWS).glob("*.json"))]
+
+
+def load_rows(out: Path) -> pd.DataFrame:
+    """Every row file of ``out`` as a table."""
     import pandas as pd
 
-    rows = [json.loads(p.read_text(encoding="utf-8")) for p in sorted((Path(out) / ROWS).glob("*.json"))]
-    return pd.DataFrame(rows)
+    return pd.DataFrame(read_rows(out))
 
 
-def write_tables(out: Path, run_ids: set[str], point_keys: list[str], csv: bool = False):
+def write_tables(out: Path, run_ids: set[str], point_keys: list[str], csv: bool = False) -> pd.DataFrame:
     """Write results (one row per run) and summary (mean, 95% CI per point) atomically."""
     results = load_rows(out)
     results = results[results["run_id"].isin(run_ids)].sort_values(["point", "seed_index"]).reset_index(drop=True)
     summary = summarise(results, point_keys)
     for frame, name in ((results, RESULTS), (summary, SUMMARY)):
-        atomic_write(out / name, frame.to_parquet)
-        if csv:
-            atomic_write(out / name.replace(".parquet", ".csv"), lambda p, f=frame: f.to_csv(p, index=False))
+        write_frame(frame, out / name, csv=csv)
     return results
 
 
-def summarise(results, keys: list[str]):
+def write_frame(frame: pd.DataFrame, path: Path, csv: bool = True) -> None:
+    """``frame`` as Parquet at ``path`` and, with ``csv``, as CSV beside it, each atomically."""
+    atomic_write(path, frame.to_parquet)
+    if csv:
+        atomic_write(path.with_suffix(".csv"), lambda p: frame.to_csv(p, index=False))
+
+
+def summarise(results: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """Mean, standard deviation, count and 95% confidence half-width per grid point."""
     import pandas as pd
     from scipy import stats

@@ -11,19 +11,29 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 from sumo_hov import __version__
 from sumo_hov.analysis.events import write_events
+from sumo_hov.analysis.tables import clean_row
 from sumo_hov.analysis.trajectory_files import fcd_options, queue_kinds, write_trace
 from sumo_hov.control.controller import HovController
+from sumo_hov.control.geometry import MergeSite
 from sumo_hov.files import IncompleteRunError, RunFolder
 from sumo_hov.model.gate import min_merge_spacing
 from sumo_hov.model.stats import mean_or_nan, normalised_rms
 from sumo_hov.scenario.config import Scenario, to_toml
-from sumo_hov.scenario.demand import expected_flow, platoon_schedule, ramp_arrivals, streams, sumo_seed, write_routes
+from sumo_hov.scenario.demand import (
+    PlatoonSchedule,
+    expected_flow,
+    platoon_schedule,
+    ramp_arrivals,
+    streams,
+    sumo_seed,
+    write_routes,
+)
 from sumo_hov.scenario.ids import AV_TYPE, MAIN_PREFIX
 from sumo_hov.scenario.network import NET_FILE, NetworkSpec, build_network, merge_site
 from sumo_hov.sumo.outputs import count_collisions, read_trips
@@ -77,6 +87,10 @@ def write_sumocfg(folder: Path, options: dict[str, str]) -> Path:
     return path
 
 
+GUI_OPTIONS = ("--start", "true", "--quit-on-end", "true", "--gui-settings-file")
+"""sumo-gui starts at once and quits at the end, with the view of :func:`write_gui_settings`."""
+
+
 def write_gui_settings(spec: NetworkSpec, folder: Path) -> Path:
     """sumo-gui settings: a view on the merge region and a delay that lets a person follow it."""
     g = spec.geometry
@@ -93,24 +107,29 @@ def write_gui_settings(spec: NetworkSpec, folder: Path) -> Path:
     return path
 
 
-def _clean(value: Any) -> Any:
-    """NaN and inf become None, so results are valid JSON."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def prepare(scenario: Scenario, out: Path) -> tuple[NetworkSpec, Path]:
     """Write network, routes and .sumocfg of a scenario into ``out`` (marked incomplete)."""
-    RunFolder(out).start()
-    spec = NetworkSpec(scenario.geometry)
-    build_network(spec, out)
-    rng = streams(scenario.run.seed)["mainline"]
-    schedule = platoon_schedule(scenario.run.duration, scenario.demand, scenario.model, rng)
+    spec, schedule = start_folder(scenario, out)
     write_routes(out / ROUTES, scenario, spec, schedule)
     (out / "scenario.toml").write_text(to_toml(scenario), encoding="utf-8")
     cfg = write_sumocfg(out, sumo_options(scenario))
     return spec, cfg
+
+
+def start_folder(scenario: Scenario, out: Path) -> tuple[NetworkSpec, PlatoonSchedule]:
+    """Mark ``out`` incomplete, build the network there and draw the seed's mainline platoons
+    (Eqs. 17-18), the same under the controller and under SUMO's own merging."""
+    RunFolder(out).start()
+    spec = NetworkSpec(scenario.geometry)
+    build_network(spec, out)
+    rng = streams(scenario.run.seed)["mainline"]
+    return spec, platoon_schedule(scenario.run.duration, scenario.demand, scenario.model, rng)
+
+
+def drop_files(out: Path, names: Iterable[str]) -> None:
+    """Delete a finished run's bulky files once its metrics are read (a sweep keeps its rows)."""
+    for name in names:
+        (out / name).unlink(missing_ok=True)
 
 
 def run_scenario(
@@ -153,7 +172,7 @@ def run_scenario(
         sumo_hov_version=__version__,
     )
     write_events(out / EVENTS, ctrl.events)
-    result = {k: _clean(v) for k, v in result.items()}
+    result = clean_row(result)  # NaN and inf as None: valid JSON
     RunFolder(out).finish(result)
     return result
 
@@ -177,47 +196,46 @@ def simulate(
     window (SUMO's FCD into the run folder, the controller's states into ``ctrl.trace``).
     """
     run = scenario.run
-    arrivals = None
-    if scenario.demand.ramp_veh_per_h > 0:
-        arrivals = ramp_arrivals(run.duration, scenario.demand.ramp_veh_per_h, streams(run.seed)["ramp"])
-    gui_args = [
-        "--start",
-        "true",
-        "--quit-on-end",
-        "true",
-        "--gui-settings-file",
-        str(write_gui_settings(spec, cfg.parent)),
-    ]
     site = merge_site(spec)
-    args = ["-c", str(cfg)] + (gui_args if gui else []) + list(extra_args or [])
+    settings = write_gui_settings(spec, cfg.parent)  # in every run folder, to open the run in sumo-gui later
+    args = ["-c", str(cfg)] + ([*GUI_OPTIONS, str(settings)] if gui else []) + list(extra_args or [])
     if fcd:
         args += fcd_options(cfg.parent, [site])
     with Session(args, backend=backend, gui=gui) as session:
-        ctrl = HovController(
-            session,
-            [site],
-            scenario.model,
-            run.step_length,
-            run.decision_interval,
-            ramp_arrivals=None if arrivals is None else {site.name: arrivals},
-            skip_settled=skip_settled,
-            refill=scenario.demand.refill,
-            comms=scenario.comms,
-            comms_seed=run.seed,
-        )
+        ctrl = controller(scenario, session, site, skip_settled)
         if fcd:
             ctrl.record_trajectories()
-        for _ in range(round(run.duration / run.step_length)):
-            try:
-                session.step()
-            except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise several types
-                raise SumoError(f"step at t = {session.time():.1f} s: {err}") from err
-            ctrl.step()
-            if observer is not None:
-                observer(session)
-            if on_step is not None:
-                on_step(run.step_length)
+        phases = [ctrl.step]
+        if observer is not None:
+            phases.append(lambda: observer(session))
+        if on_step is not None:
+            phases.append(lambda: on_step(run.step_length))
+        advance(session, round(run.duration / run.step_length), phases)
     return ctrl
+
+
+def controller(scenario: Scenario, session: Session, site: MergeSite, skip_settled: bool = True) -> HovController:
+    """The paper's controller on one merge site, its ramp fed by the run's Poisson arrivals
+    (none for an unlimited queue at x_g)."""
+    run, demand = scenario.run, scenario.demand
+    arrivals = None
+    if demand.ramp_veh_per_h > 0:
+        arrivals = {site.name: ramp_arrivals(run.duration, demand.ramp_veh_per_h, streams(run.seed)["ramp"])}
+    return HovController(session, [site], scenario.model, run.step_length, run.decision_interval,
+                         ramp_arrivals=arrivals, skip_settled=skip_settled, refill=demand.refill,
+                         comms=scenario.comms, comms_seed=run.seed)  # fmt: skip
+
+
+def advance(session: Session, steps: int, phases: Sequence[Callable[[], object]]) -> None:
+    """Step SUMO ``steps`` times, running ``phases`` in order after each step; a step SUMO
+    fails is a SumoError that names the simulated time."""
+    for _ in range(steps):
+        try:
+            session.step()
+        except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise several types
+            raise SumoError(f"step at t = {session.time():.1f} s: {err}") from err
+        for phase in phases:
+            phase()
 
 
 def collect_metrics(scenario: Scenario, out: Path, ctrl: HovController) -> dict[str, Any]:
