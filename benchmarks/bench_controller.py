@@ -41,9 +41,9 @@ from sumo_hov.scenario.network import NetworkSpec
 CHILD = """
 import sys
 from pathlib import Path
-from sumo_hov.config import load_scenario
-from sumo_hov.network import NetworkSpec
-from sumo_hov.runner import simulate
+from sumo_hov.scenario.config import load_scenario
+from sumo_hov.scenario.network import NetworkSpec
+from sumo_hov.experiments.runner import simulate
 scenario = load_scenario(sys.argv[1])
 simulate(scenario, NetworkSpec(scenario.geometry), Path(sys.argv[2]), sys.argv[3], extra_args=sys.argv[4:])
 """

@@ -36,9 +36,9 @@ PARTS = ("neither", "fcd", "fcd_10s", "fcd_unfiltered", "trace")
 CHILD = """
 import json, sys, time
 from pathlib import Path
-from sumo_hov import runner
-from sumo_hov.config import Scenario
-from sumo_hov.network import merge_site
+from sumo_hov.experiments import runner
+from sumo_hov.scenario.config import Scenario
+from sumo_hov.scenario.network import merge_site
 from sumo_hov.analysis.trajectory_files import fcd_options
 case, out, duration, seed = sys.argv[1], Path(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
 scenario = Scenario().with_values({"duration": duration, "seed": seed})
@@ -56,9 +56,9 @@ print(json.dumps({"simulate_cpu_s": time.process_time() - start, "write_cpu_s": 
 TRACE_CHILD = """
 import json, sys, time
 from pathlib import Path
-import sumo_hov.controller as controller
-from sumo_hov import runner
-from sumo_hov.config import Scenario
+import sumo_hov.control.controller as controller
+from sumo_hov.experiments import runner
+from sumo_hov.scenario.config import Scenario
 from sumo_hov.analysis.trajectory_files import queue_kinds, write_trace
 out, duration, seed = Path(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 scenario = Scenario().with_values({"duration": duration, "seed": seed})

@@ -23,7 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from sumo_hov.control import acc_loop, controller, site
+from sumo_hov.control import acc_loop, controller
+from sumo_hov.control import site_logic as site
 from sumo_hov.experiments import runner
 from sumo_hov.scenario.config import load_scenario
 from sumo_hov.sumo import session as sim

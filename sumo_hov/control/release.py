@@ -1,6 +1,6 @@
 """The release rule's scan of the AV lane (Eqs. 8-11, with the open lane of decision 21),
 bounded to the window of the AV lane that can matter, with the skip-ahead of
-:func:`sumo_hov.model.merge.release_lookahead` (docs/PERFORMANCE.md).
+:func:`sumo_hov.model.release.release_lookahead` (docs/PERFORMANCE.md).
 
 **The window.** A pair (b, a) can release only if a reaches x = 0 before m could, with Eq.
 (11a)'s margin: at any speed up to v_max that needs x_a > x* (:func:`release_window`). So
