@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from sumo_hov.model.acc import follow_demand
 from sumo_hov.model.gate import gap_verified, gate_open, s_a, s_b
 from sumo_hov.model.params import ModelParams
+from sumo_hov.model.safety import absorbs
 
 
 def eq14_demand(x_a, v_a, x_b, v_b, x_m, v_m, a_m, use_b: bool, p: ModelParams):
@@ -47,8 +48,9 @@ class RegionDecision:
 def region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, merge_length: float, p: ModelParams) -> RegionDecision:
     """Rules for an unmerged m inside the merge region (Eqs. 4, 5, 13-16; decisions 2, 4, 5).
 
-    Order: (i) merge if the gap is verified, S_a >= 0, S_b >= 0 and x_a - x_m - D is at
-    least ``merge_min_gap``; (ii) past L/2, Eq. (15) if S_a < 0, else Eq. (16) if
+    Order: (i) merge if the gap is verified, S_a >= 0, S_b >= 0, x_a - x_m - D is at
+    least ``merge_min_gap`` and the AVs behind can absorb m's speed (decision 24; if they cannot,
+    m follows Eq. 5 and gains speed, rule ``absorb``); (ii) past L/2, Eq. (15) if S_a < 0, else Eq. (16) if
     S_b < 0 (Eq. 16 first where both are negative with ``midpoint_priority = "eq16"``);
     (iii) in a verified gap Eq. (5) for m, with Eq. (13) for b if S_b < 0; (iv) otherwise
     Eq. (14): (14c) if only S_b < 0, else (14b).
@@ -62,7 +64,9 @@ def region_decision(x_a, v_a, x_b, v_b, x_m, v_m, a_m, merge_length: float, p: M
         return RegionDecision(float(m_demand), b_demand, merge, rule, sa, sb, verified)
 
     if gate_open(sa, sb, verified, x_a, x_m, p):
-        return decide(follow_a, "merge", merge=True)
+        if absorbs(x_a, v_a, x_m, v_m, x_b, v_b, p):
+            return decide(follow_a, "merge", merge=True)
+        return decide(follow_a, "absorb")  # decision 24: the AVs behind could not absorb m's speed yet
     if x_m >= 0.5 * merge_length:
         eq15_first = p.midpoint_priority == "eq15"
         if sa < 0 and (eq15_first or sb >= 0):

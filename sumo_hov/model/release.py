@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sumo_hov.model.params import ModelParams
+from sumo_hov.model.safety import entry_spacing
 
 
 def hold_time(hold_x: float, p: ModelParams) -> float:
@@ -63,8 +64,13 @@ def a_side_open(t_a: float, v_a: float, t_m: float, v_m0: float, p: ModelParams)
 
 
 def b_side_open(t_b: float, v_b: float, t_m: float, v_m0: float, p: ModelParams) -> bool:
-    """Eqs. (10), (11b): b, reaching x = 0 at ``t_b``, is there enough after m (T_m = ``t_m``)."""
-    return t_m < t_b and t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b
+    """Eqs. (10), (11b): b, reaching x = 0 at ``t_b``, is there enough after m (T_m = ``t_m``),
+    and far enough for the AVs behind to absorb m's speed when m enters at v_m0 (decision 24)."""
+    return (
+        t_m < t_b
+        and t_m < t_b - p.D / v_b - p.h - p.t_v + p.t_v * v_m0 / v_b
+        and v_b * (t_b - t_m) >= entry_spacing(v_m0, v_b, p)
+    )
 
 
 def pair_releases(x_b, v_b, x_a, v_a, t_m: float, p: ModelParams, v_m0: float | None = None) -> bool:

@@ -101,7 +101,18 @@ def absorbs(x_a: float, v_a: float, x_m: float, v_m: float, x_b: float, v_b: flo
     leaves it free, accelerates."""
     spacing, dv = x_m - x_b, v_b - v_m
     if dv <= 0.0:
-        return spacing >= p.D
+        return True  # nothing to absorb: b is not faster (how close Eq. 4 lets it be is the paper's)
     if spacing >= hold_spacing(dv, p) and p.v_max - v_m <= absorbed_speed_difference(p):
         return True
     return m_is_free(x_a, v_a, x_m, v_b, p) and spacing >= accelerate_spacing(v_m, p)
+
+
+def entry_spacing(v_m: float, v_b: float, p: ModelParams) -> float:
+    """The spacing x_m - x_b [m] the release rule leaves for an m entering at ``v_m`` (decision 24):
+    the hold spacing where Eq. (1) absorbs m's speed, else the spacing an accelerating m needs
+    (the gate then also asks a to leave m free)."""
+    if v_m >= v_b:
+        return -math.inf  # nothing to absorb: Eq. (11b) alone
+    if p.v_max - v_m <= absorbed_speed_difference(p):
+        return hold_spacing(v_b - v_m, p)
+    return accelerate_spacing(v_m, p)

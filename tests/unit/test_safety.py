@@ -9,6 +9,7 @@ from sumo_hov.model.safety import (
     absorbs,
     accelerate_spacing,
     chain_min_spacing,
+    entry_spacing,
     hold_spacing,
     m_is_free,
 )
@@ -58,9 +59,15 @@ def test_the_condition_does_not_bind_where_the_gate_admits_a_merge_at_the_papers
     assert absorbs(0.0 + 10.0 + p.D, v_b, 0.0, v_m, -spacing, v_b, p)  # a only 10 m ahead: m not free
 
 
-def test_a_faster_m_needs_only_d():
+def test_behind_a_faster_m_there_is_nothing_to_absorb():
     assert absorbs(np.inf, 38.0, 0.0, 30.0, -P.D, 25.0, P)
-    assert not absorbs(np.inf, 38.0, 0.0, 30.0, -P.D + 0.1, 25.0, P)
+    assert absorbs(15.0, 38.0, 0.0, 30.0, -3.0, 25.0, P)  # how close Eq. (4) lets b be stays the paper's
+    assert entry_spacing(30.0, 25.0, P) == -np.inf
+
+
+def test_the_release_rule_leaves_the_hold_spacing_where_eq_1_absorbs_and_else_the_accelerate_spacing():
+    assert entry_spacing(30.0, 38.0, P) == hold_spacing(8.0, P)
+    assert entry_spacing(11.1, 36.0, P) == accelerate_spacing(11.1, P)
 
 
 def test_the_condition_binds_where_the_gate_admits_a_speed_difference_eq_1_cannot_absorb():
