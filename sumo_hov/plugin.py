@@ -27,6 +27,7 @@ import math
 import warnings
 from collections.abc import Sequence
 
+from sumo_hov.control.arguments import FAILED_MERGES
 from sumo_hov.control.controller import ControlError, HovController
 from sumo_hov.control.geometry import MergeSite, SiteError
 from sumo_hov.model.params import Comms, ModelParams
@@ -61,6 +62,7 @@ def attach(
     handback_distance: float = 1000.0,
     comms: Comms | None = None,
     seed: int = 0,
+    failed_merges: str = "stop",
 ) -> HovController:
     """A controller for a running simulation.
 
@@ -78,6 +80,8 @@ def attach(
         comms: what the rules see of the other vehicles: delay, loss, noise (docs/MODEL.md,
             *Imperfect communication*); default: ideal, as in the paper.
         seed: seed of the communication errors' random stream (with ``comms``).
+        failed_merges: ``"stop"``: a ramp vehicle that reaches the end of its merge region
+            unmerged stops there and merges late (no vehicle is removed); ``"remove"``: the paper's.
 
     Raises:
         SiteError: a site does not fit the network (unknown lane, hold point outside the
@@ -85,21 +89,21 @@ def attach(
             loaded, or SUMO does not run with ballistic steps.
 
     Warns:
-        SiteWarning: SUMO may teleport vehicles, or a site sees too little of the AV lane
-            upstream to release onto an empty lane.
+        SiteWarning: SUMO may teleport vehicles, or a site sees too little of the AV lane upstream.
     """
     session = Session.attach(api, backend)
-    params = _check_arguments(params, comms, seed, av_types, handback_distance)
+    params = _check_arguments(params, comms, seed, av_types, handback_distance, failed_merges)
     step = _decision_step(session.step_length(), decision_interval, comms)
     resolved = _resolve(api, session, av_lanes, sites, av_types, params)
     ctrl = HovController(session, resolved, params, step, decision_interval, av_types=_driven_types(av_types, sites),
-                         handback_distance=handback_distance, comms=comms, comms_seed=seed)  # fmt: skip
+                         handback_distance=handback_distance, comms=comms, comms_seed=seed,
+                         failed_merges=failed_merges)  # fmt: skip
     _warn_speed_limits(ctrl, params)
     return ctrl
 
 
 def _check_arguments(params: ModelParams | None, comms: Comms | None, seed: int, av_types: Sequence[str],
-                     handback_distance: float) -> ModelParams:  # fmt: skip
+                     handback_distance: float, failed_merges: str = "stop") -> ModelParams:  # fmt: skip
     """The arguments of :func:`attach` that need no simulation; the model parameters to use."""
     if params is not None and not isinstance(params, ModelParams):
         raise SiteError(f"params: expected a ModelParams, got {type(params).__name__}")
@@ -111,6 +115,8 @@ def _check_arguments(params: ModelParams | None, comms: Comms | None, seed: int,
     check_number(handback_distance, "handback_distance")
     if handback_distance < 0:
         raise SiteError(f"handback_distance: must be >= 0, got {handback_distance}")
+    if failed_merges not in FAILED_MERGES:
+        raise SiteError(f"failed_merges: expected 'stop' or 'remove', got {failed_merges!r}"[:120])
     return params or ModelParams()
 
 

@@ -16,9 +16,12 @@ import numpy as np
 from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.records import LaneStats, StepTiming
 from sumo_hov.model.acc import held_demand_of, vehicle_step
+from sumo_hov.model.kinematics import emergency_need
 from sumo_hov.model.params import ModelParams
 
 _TOL = 1e-9
+EMERGENCY_DECEL = 9.0
+"""[m/s^2] The emergency layer's cap where the vehicle's own is not known (SUMO's default emergencyDecel)."""
 LEAVE_DRIFT = 3.0
 """[m/s] Largest speed of a leaving AV relative to the gap it lines up with."""
 LEAVE_HEADWAY = 1.5
@@ -74,9 +77,11 @@ class AccLoop:
 
     def __init__(
         self, p: ModelParams, timing: StepTiming, set_speed: Callable[[str, float], None], skip: bool,
-        acceleration: Callable[[str], float] | None = None,
+        acceleration: Callable[[str], float] | None = None, emergency_decel: Callable[[str], float] | None = None,
     ):  # fmt: skip
         self.p, self.timing, self._set_speed, self.skip = p, timing, set_speed, skip
+        self._emergency_decel = emergency_decel or (lambda vid: EMERGENCY_DECEL)
+        """vehicle -> the hardest it may brake [m/s^2] (its vType's emergencyDecel): the emergency layer's cap."""
         self.leaving: dict[str, float] = {}
         """AVs that must leave the AV lane (their route leaves it) -> the lowest speed they may
         slow to: the controller asks SUMO to change their lane (SUMO does it where the gaps are
@@ -136,11 +141,9 @@ class AccLoop:
             if i + 1 < n:  # command: Eq. (1) at the middle of the step, held over it (acc.held_demand)
                 x_lead, lead = xs[i + 1], state[ids[i + 1]]
                 a_des = eq1(x_lead, vs[i + 1], lead.a, x, v, a) if seen is None else eq1(*seen.state(i + 1), x, v, a)
-                if st.cause < 0:
-                    st.cause = lead.cause  # a disturbance travels upstream with its site
+                st.cause = lead.cause if st.cause < 0 else st.cause  # a disturbance travels upstream with its site
                 gap = (x_lead - x) - length
-                if gap < min_gap:
-                    min_gap = gap
+                min_gap = gap if gap < min_gap else min_gap
                 if gap < 0:
                     stats.negative_gaps += 1
                 a_des = a_eq1 = min(max(a_des, -d_max), a_max)  # Eq. (3a)
@@ -153,14 +156,15 @@ class AccLoop:
                 a_des = min(a_des, overrides[i])
             if braking and i in braking:
                 a_des = -d_prime
+            if i + 1 < n and (v > vs[i + 1] or lead.a < -d_prime):  # can braking at d_max keep D? (decision 26)
+                a_des = self._emergency(vid, xs[i + 1] - x, v, vs[i + 1], lead.a, a, a_des)
             if trace is not None:
                 trace.av(vid, x, v, a, a_des, a_eq1, a_capped, bool(braking) and i in braking)
-            v_new, a_new = vehicle_step(v, a, a_des, dt, decay, gain, v_max)  # Eqs. (2), (3b)
-            st.a = a_new
+            v_new, st.a = vehicle_step(v, a, a_des, dt, decay, gain, v_max)  # Eqs. (2), (3b)
             if v_new != st.v_set:
                 set_speed(vid, v_new)
                 st.v_set = v_new
-            if v == v_max and v_new == v_max and a == 0.0 and a_new == 0.0 and a_des >= settle and not leaves:
+            if v == v_max and v_new == v_max and a == 0.0 and st.a == 0.0 and a_des >= settle and not leaves:
                 active.discard(vid)  # a no-op, and stays one while its leader is settled
                 st.cause = -1
             else:
@@ -182,6 +186,25 @@ class AccLoop:
         if acc:
             self._add_accelerations(acc)
             self._attribute(acc, causes)
+
+    def _emergency(self, vid: str, spacing: float, v: float, v_lead: float, a_lead: float, a: float,
+                   a_des: float) -> float:  # fmt: skip
+        """Decision 26: ``a_des`` of an AV at ``v`` (acceleration state ``a``) ``spacing`` behind a
+        leader at ``v_lead`` (acceleration state ``a_lead``), unless braking at d_max cannot keep D
+        between them: then the least deceleration that can (:func:`emergency_need`), up to its
+        vType's emergencyDecel, counted. The leader is taken to hold its speed, or, where it brakes
+        harder than any rule of the paper asks (d'_max, Appendix A), to go on braking to a stop:
+        it is in an emergency of its own."""
+        p = self.p
+        need = emergency_need(spacing - p.D, v, v_lead, a_lead if a_lead < -self._d_prime else 0.0, a, p.tau)
+        if need <= p.d_max:
+            return a_des  # d_max keeps D: the paper's dynamics
+        demand = -min(need, self._emergency_decel(vid))
+        if demand >= a_des:
+            return a_des
+        self.stats.emergency_steps += 1
+        self.stats.emergency_max = max(self.stats.emergency_max, -demand)
+        return demand
 
     def _leave_demand(self, vid: str, v: float) -> float:
         """The cap on a leaving AV's demand: Eq. (12)'s law towards the speed that lines it up

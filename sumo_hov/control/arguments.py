@@ -10,6 +10,9 @@ from sumo_hov.control.site_logic import SimReader, SiteLogic
 from sumo_hov.model.params import ModelParams
 
 REFILLS = ("gate", "merged")
+FAILED_MERGES = ("remove", "stop")
+"""What happens to a ramp vehicle that reaches L unmerged: removed (the paper), or it stops at L
+and merges from there (decision 25)."""
 
 
 def shared_av_lane(sites: list[MergeSite], refill: str) -> dict[str, float]:
@@ -27,11 +30,14 @@ def shared_av_lane(sites: list[MergeSite], refill: str) -> dict[str, float]:
 
 def site_logics(
     sites: list[MergeSite], p: ModelParams, timing: StepTiming, reader: SimReader, ramp_state: dict[str, VehicleState],
-    events: list[dict], refill: str, ramp_arrivals: dict[str, np.ndarray] | None,
+    events: list[dict], refill: str, ramp_arrivals: dict[str, np.ndarray] | None, failed_merges: str = "remove",
 ) -> list[SiteLogic]:  # fmt: skip
     """Each site's :class:`SiteLogic`, numbered in order (the index its disturbances carry)."""
-    arrivals = ramp_arrivals or {}
-    logics = [SiteLogic(site, p, timing, reader, ramp_state, events, refill, arrivals.get(site.name)) for site in sites]
+    if failed_merges not in FAILED_MERGES:
+        raise ValueError(f"failed_merges: {failed_merges!r} is not 'remove' or 'stop'")
+    arrivals, late = ramp_arrivals or {}, failed_merges == "stop"
+    logics = [SiteLogic(site, p, timing, reader, ramp_state, events, refill, arrivals.get(site.name), late)
+              for site in sites]  # fmt: skip
     for k, logic in enumerate(logics):
         logic.index = k
     return logics

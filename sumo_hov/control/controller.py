@@ -72,6 +72,7 @@ class HovController(ResultMethods):
         leave_decel: float = 4.5,
         comms: Comms | None = None,
         comms_seed: int = 0,
+        failed_merges: str = "remove",
     ):
         av_lanes = shared_av_lane(sites, refill)
         self.session, self.p, self.dt, self.refill = session, params, step_length, refill
@@ -87,12 +88,13 @@ class HovController(ResultMethods):
         self._skip_settled = skip_settled and self.channel is None  # a received state is never settled
         getters = session.getters()  # the adapter's cheapest per-step calls
         self._view_getters, self._set_speed = getters, getters[2]
-        self.acc = AccLoop(params, self.timing, self._set_speed, self._skip_settled, session.acceleration)
+        self.acc = AccLoop(params, self.timing, self._set_speed, self._skip_settled, session.acceleration,
+                           session.emergency_decel)  # fmt: skip
         self._entry_lanes = session.entry_lanes(self._av_lanes)
         exit_lanes = session.exit_lanes(self._av_lanes)
         self.events: list[dict] = []
         self.sites = site_logics(sites, params, self.timing, session, self._ramp_state, self.events, refill,
-                                 ramp_arrivals)  # fmt: skip
+                                 ramp_arrivals, failed_merges)  # fmt: skip
         self._overrides: dict[str, float] = {}
         self.trace: Trace | None = None
         """The controller's states inside the trajectory windows, once :meth:`record_trajectories` was called."""

@@ -48,6 +48,9 @@ class SessionPort(AdmissionPort, DemandPort, LeavingPort, LineUpPort, SimReader,
     def acceleration(self, vid: str) -> float:
         """SUMO's acceleration of a vehicle over the last step [m/s^2]."""
 
+    def emergency_decel(self, vid: str) -> float:
+        """The hardest a vehicle may brake [m/s^2] (its vType's emergencyDecel)."""
+
     def entry_lanes(self, lanes: tuple[str, ...]) -> tuple[str, ...]:
         """Those of ``lanes`` a vehicle can drive onto from outside them."""
 

@@ -22,6 +22,8 @@ class Phase(StrEnum):
     """In the merge region 0 <= x_m < L, under the region rules (Eqs. 4, 5, 13-16)."""
     MERGING = "merging"
     """The lane change into the AV lane is ordered; SUMO carries it out at the next step."""
+    LATE = "late"
+    """Reached L unmerged: stopping, or standing, at L until it can merge (decision 25)."""
 
 
 @dataclass(slots=True)
@@ -79,6 +81,8 @@ class Attempt:
     """m's desired acceleration decided at the last tick in the region [m/s^2]."""
     rule: str = ""
     """The region rule that decided ``m_demand`` (``RegionDecision.rule``)."""
+    late_at: float | None = None
+    """Time it reached L unmerged (decision 25) [s]."""
 
 
 @dataclass
@@ -95,6 +99,10 @@ class LaneStats:
     """Largest deceleration of an AV-lane vehicle between two steps [m/s^2]."""
     speed_violations: int = 0
     """AV-lane samples with a speed outside [0, v_max]."""
+    emergency_steps: int = 0
+    """AV updates in which the emergency layer braked harder than d_max (decision 26)."""
+    emergency_max: float = 0.0
+    """The hardest deceleration it demanded [m/s^2]."""
     negative_gaps: int = 0
 
 
@@ -104,6 +112,10 @@ class SiteStats:
 
     merges: int = 0
     failed_merges: int = 0
+    late_merges: int = 0
+    """Ramp vehicles that reached L unmerged, stopped there and merged from there (decision 25)."""
+    late_waits: list[float] = field(default_factory=list)
+    """Their time from reaching L to their merge [s]."""
     waits: list[float] = field(default_factory=list)
     """Head-of-queue waits at x_g [s]."""
     queue_times: list[float] = field(default_factory=list)

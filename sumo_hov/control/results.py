@@ -42,6 +42,8 @@ def lane_metrics(stats: LaneStats, merges: int, t_max: float) -> dict[str, float
         "max_decel_mps2": stats.max_decel,
         "negative_gaps": stats.negative_gaps,
         "speed_violations": stats.speed_violations,
+        "emergency_steps": stats.emergency_steps,
+        "emergency_max_decel_mps2": stats.emergency_max,
     }
 
 
@@ -53,9 +55,9 @@ def site_metrics(sites: list, site_sq: dict[int, list[float]], t_max: float) -> 
 
 
 def site_summary(logic, sq: tuple[float, float] | list[float], t_max: float) -> dict[str, float]:
-    """One site's merges, releases, failed merges, merge rate, head-of-queue wait and time in
-    queue (mean, 95th percentile, largest), queue length (time mean, largest), queue
-    spill-back, vehicles SUMO could not insert, entry speed, and a_tot/d_tot of the AV-lane
+    """One site's merges, releases, failed merges, late merges and their wait at L, merge rate,
+    head-of-queue wait and time in queue (mean, 95th percentile, largest), queue length (time
+    mean, largest), queue spill-back, vehicles SUMO could not insert, entry speed, and a_tot/d_tot of the AV-lane
     accelerations this site's merges caused (``sq``; Eqs. 6-7 normalised by this site's
     merges and T_max)."""
     st, samples, demand = logic.stats, logic.stats.queue_samples, not logic.queue.managed
@@ -64,6 +66,8 @@ def site_summary(logic, sq: tuple[float, float] | list[float], t_max: float) -> 
         "merges": st.merges,
         "releases": st.releases,
         "failed_merges": st.failed_merges,
+        "late_merges": st.late_merges,
+        "mean_late_wait_s": mean_or_nan(st.late_waits),
         "merge_rate_per_s": merge_rate(st.merges, t_max),
         "mean_wait_s": mean_or_nan(st.waits),
         "p95_wait_s": quantile_or_nan(st.waits, 0.95),

@@ -36,6 +36,27 @@ _NO_COMMANDS: list[Command] = []  # returned by idle ticks: never appended to
 _APPROACH_CACHE = 4096  # steps of the approach kept per site (one approach at 0.1 s is ~105)
 
 
+LATE_MARGIN = 1.0
+"""[m] An m whose front comes this close to L unmerged stops there (late merges, decision 25)."""
+
+
+def _speed_limits(site: MergeSite, p: ModelParams, late: bool) -> tuple[SpeedLimits | None, Arrival | None]:
+    """The limits m's speed obeys where they bind, and the arrival they give (decision 20). With
+    late merges a limit of 0 just past L makes m able to stop there braking at d_max (decision 25)."""
+    pieces = tuple(site.speed_limits)
+    if late:
+        pieces += ((site.merge_length, site.merge_length + LATE_MARGIN, 0.0),)
+    if not pieces:
+        return None, None
+    limits = SpeedLimits(pieces, p.d_max)
+    if not ramp_limits_bind(site.hold_x, site.merge_length, p, limits):
+        return None, None
+    try:
+        return limits, limited_arrival(site.hold_x, p, limits)
+    except ValueError as err:  # a lane limited to 0 m/s: m never arrives
+        raise SiteError(f"site {site.name!r}: {err}") from None
+
+
 class SimReader(Protocol):
     """What a site reads of the simulation besides the AV-lane view."""
 
@@ -59,8 +80,11 @@ class SiteLogic:
         events: list[dict],
         refill: str = "gate",
         arrivals: np.ndarray | None = None,
+        late: bool = False,
     ):
         self.site, self.p, self.timing, self.refill = site, p, timing, refill
+        self.late = late
+        """An m that reaches L unmerged stops there and merges late (decision 25), else it is removed."""
         self.first_ramp_lane = min(site.ramp_lanes, key=site.ramp_lanes.__getitem__)
         """The ramp's most upstream lane (a queue reaching back there spills over)."""
         self.index = -1
@@ -71,16 +95,8 @@ class SiteLogic:
         self.stats = SiteStats()
         self.queue = RampQueue(site, arrivals, reader.stopped_at)
         self._managed = self.queue.managed
-        self.limits: SpeedLimits | None = None
+        self.limits, arrival = _speed_limits(site, p, late)
         """The ramp's speed limits where they bind (decision 20), else None: the paper's ramp."""
-        arrival = None
-        if site.speed_limits:
-            limits = SpeedLimits(tuple(site.speed_limits), p.d_max)
-            if ramp_limits_bind(site.hold_x, site.merge_length, p, limits):
-                try:
-                    self.limits, arrival = limits, limited_arrival(site.hold_x, p, limits)
-                except ValueError as err:  # a lane limited to 0 m/s: m never arrives
-                    raise SiteError(f"site {site.name!r}: {err}") from None
         self.arrival = arrival if arrival is not None else Arrival.paper(site.hold_x, p)
         """What the release rule predicts for m (T_m, v_m0 of Eqs. 10-11)."""
         self.release = ReleaseScan(
@@ -155,7 +171,7 @@ class SiteLogic:
         if att.phase is Phase.APPROACH and x_m >= 0.0:
             att.phase = Phase.REGION
             self.stats.entry_speeds.append(v_m)
-        if att.phase is Phase.REGION:
+        if att.phase is Phase.REGION or att.phase is Phase.LATE:
             self._region_tick(t, view, att, x_m, v_m, overrides, out)
         return out
 
@@ -175,36 +191,69 @@ class SiteLogic:
         self._emit(t, "release", att.vid, x_m, v_m, a=a_id, b=b_id)
 
     def _region_tick(self, t, view, att: Attempt, x_m: float, v_m: float, overrides, out: list[Command]) -> None:
-        """The region rules (Eqs. 4, 5, 13-16) for m and its neighbours a and b; the gate."""
+        """The region rules (Eqs. 4, 5, 13-16) for m and its neighbours a and b; the gate. An m about
+        to pass L unmerged is removed, or with late merges stops at L and merges from there."""
         p, site = self.p, self.site
-        if x_m + v_m * self.timing.dt * self.timing.every >= site.merge_length:  # passes L before the next tick
+        ahead = v_m * self.timing.dt * self.timing.every
+        if att.phase is Phase.LATE or (self.late and x_m + max(ahead, LATE_MARGIN) >= site.merge_length):
+            self._late_tick(t, view, att, x_m, v_m, out)
+            return
+        if x_m + ahead >= site.merge_length:  # passes L before the next tick
             self._fail(t, att, x_m, v_m, out)
             return
-        s0 = site.s0
-        j = view.first_at_or_after(x_m, s0)  # a is the first AV at or ahead of m
-        a_id = view.ids[j] if j < len(view.ids) else None
-        b_id = view.ids[j - 1] if j > 0 else None
-        x_a, v_a = (view.x(j) - s0, view.v(j)) if a_id else (np.inf, p.v_max)
-        x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (site.upstream_end, p.v_max)  # open lane's b
+        j, a_id, b_id, x_a, v_a, x_b, v_b = self._neighbours(view, x_m)
         d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._ramp[att.vid].a, site.merge_length, p)
         att.m_demand, att.rule = d.m_demand, d.rule
         if d.b_demand is not None and b_id is not None:
             overrides[b_id] = min(d.b_demand, overrides.get(b_id, d.b_demand))
         if d.merge and self.m_lane in site.accel_lanes:  # not while on a junction's internal lane
-            out.append(ChangeLane(att.vid, site.accel_lanes[self.m_lane], self.timing.dt))
-            att.phase = Phase.MERGING
-            self._ramp[att.vid].cause = self.index
-            if self.refill == "gate" and self.queue.managed:
-                # the next head is inserted by the step that carries out this lane change,
-                # so it stands at x_g at the step m is seen on the AV lane (decision 10)
-                self.next_attempt, added = self.queue.next_head(t)
-                out += added
-            truth = getattr(view, "truth", None)  # with imperfect communication: the spacing as it is
-            if truth is not None:
-                x_a = truth.x(j) - s0 if a_id else np.inf
-                x_b = truth.x(j - 1) - s0 if b_id else site.upstream_end
-            self._emit(t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule=d.rule, s_a=d.s_a, s_b=d.s_b,
-                       spacing=float(x_a - x_b))  # fmt: skip
+            self._merge(t, view, att, x_m, v_m, j, d, out)
+
+    def _neighbours(self, view, x_m: float):
+        """(j, a, b, x_a, v_a, x_b, v_b): a is the first AV at or ahead of m (index j in the view), b
+        the one behind; a missing a is far ahead at v_max, a missing b the open lane's (decision 16)."""
+        p, s0 = self.p, self.site.s0
+        j = view.first_at_or_after(x_m, s0)
+        a_id = view.ids[j] if j < len(view.ids) else None
+        b_id = view.ids[j - 1] if j > 0 else None
+        x_a, v_a = (view.x(j) - s0, view.v(j)) if a_id else (np.inf, p.v_max)
+        x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (self.site.upstream_end, p.v_max)
+        return j, a_id, b_id, x_a, v_a, x_b, v_b
+
+    def _merge(self, t: float, view, att: Attempt, x_m: float, v_m: float, j: int, d, out: list[Command]) -> None:
+        """The gate is open: m changes onto the AV lane at the next step."""
+        site, a_id, b_id = self.site, (view.ids[j] if j < len(view.ids) else None), (view.ids[j - 1] if j > 0 else None)
+        out.append(ChangeLane(att.vid, site.accel_lanes[self.m_lane], self.timing.dt))
+        late = att.phase is Phase.LATE
+        att.phase = Phase.MERGING
+        self._ramp[att.vid].cause = self.index
+        if self.refill == "gate" and self.queue.managed:
+            # the next head is inserted by the step that carries out this lane change,
+            # so it stands at x_g at the step m is seen on the AV lane (decision 10)
+            self.next_attempt, added = self.queue.next_head(t)
+            out += added
+        truth = getattr(view, "truth", None)  # with imperfect communication: the spacing as it is
+        s0 = site.s0
+        view = truth if truth is not None else view
+        x_a = view.x(j) - s0 if a_id else np.inf
+        x_b = view.x(j - 1) - s0 if b_id else site.upstream_end
+        if late:
+            self.stats.late_waits.append(t - att.late_at)
+        self._emit(t, "merge", att.vid, x_m, v_m, a=a_id, b=b_id, rule="late" if late else d.rule, s_a=d.s_a,
+                   s_b=d.s_b, spacing=float(x_a - x_b))  # fmt: skip
+
+    def _late_tick(self, t: float, view, att: Attempt, x_m: float, v_m: float, out: list[Command]) -> None:
+        """Decision 25: m stops at L (at most d_max: the speed limit of 0 past L) and merges from
+        there once the gate opens and the AVs behind can absorb its speed; it commands no b."""
+        if att.phase is not Phase.LATE:
+            att.phase, att.late_at = Phase.LATE, t
+            self.stats.late_merges += 1
+            self._emit(t, "late", att.vid, x_m, v_m)
+        j, _, _, x_a, v_a, x_b, v_b = self._neighbours(view, x_m)
+        d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._ramp[att.vid].a, self.site.merge_length, self.p)
+        att.m_demand, att.rule = (d.m_demand, d.rule) if d.merge else (-self.p.d_max, "late")
+        if d.merge and self.m_lane in self.site.accel_lanes:
+            self._merge(t, view, att, x_m, v_m, j, d, out)
 
     def _fail(self, t: float, att: Attempt, x_m: float, v_m: float, out: list[Command]) -> None:
         """m would pass x = L unmerged: removed, counted, and the next head placed."""

@@ -1,5 +1,6 @@
 """Kinematics the rules, the demand and the leaving AVs share: Eq. (1)'s equilibrium spacing,
-the speed difference it absorbs, and a braking vehicle's stopping point."""
+the speed difference it absorbs, a braking vehicle's stopping point, and the deceleration an
+emergency needs."""
 
 from __future__ import annotations
 
@@ -35,3 +36,38 @@ def stopping_point(x: float, v: float, p: ModelParams) -> float:
     ``v`` must have room up to if it brakes at d_max after the lag tau of Eq. (2) and stops D
     short (the lag covers v tau at the old speed, the braking v^2 / (2 d_max))."""
     return x + v * p.tau + v * v / (2.0 * p.d_max) + p.D
+
+
+def emergency_decel(room: float, u: float, a: float, tau: float) -> float:
+    """The least deceleration A [m/s^2] that keeps a vehicle closing on its leader at ``u`` > 0
+    from using up more than ``room`` (its spacing minus D), from its acceleration state ``a``
+    through the lag tau of Eq. (2), the leader holding its speed (decision 26); inf where none does.
+
+    Under a held demand -A, a(t) = -A + (a + A) e^(-t/tau), so by time t the speed has dropped by at
+    least A t - max(a + A, 0) tau and the spacing used up is at most (u + max(a + A, 0) tau)^2 / (2 A).
+    Where A <= -a (already braking harder) that is u^2 / (2 A) <= room: A = u^2 / (2 room). Else
+    (u + (a + A) tau)^2 <= 2 A room, a quadratic in A whose smaller root is the answer.
+    """
+    if room <= 0.0:
+        return math.inf
+    plain = u * u / (2.0 * room)
+    if plain <= -a or tau == 0.0:
+        return plain
+    c = u + a * tau
+    half_b = room - c * tau  # tau^2 A^2 - 2 (room - c tau) A + c^2 <= 0
+    disc = half_b * half_b - tau * tau * c * c
+    if half_b <= 0.0 or disc < 0.0:
+        return math.inf
+    return (half_b - math.sqrt(disc)) / (tau * tau)
+
+
+def emergency_need(room: float, v: float, v_lead: float, a_lead: float, a: float, tau: float) -> float:
+    """The least deceleration [m/s^2] that keeps a follower at ``v`` (state ``a``) from using up more
+    than ``room`` (spacing minus D) behind a leader at ``v_lead`` (decision 26): against a leader
+    that holds its speed (:func:`emergency_decel` of the speed difference), and, where the leader
+    brakes (``a_lead`` < 0) and may go on to a stop, against its stopping point ahead
+    (``v_lead^2 / (2 |a_lead|)`` further). 0 where neither closes in."""
+    need = emergency_decel(room, v - v_lead, a, tau) if v > v_lead else 0.0
+    if a_lead < 0.0 and v > 0.0:
+        need = max(need, emergency_decel(room + v_lead * v_lead / (-2.0 * a_lead), v, a, tau))
+    return need

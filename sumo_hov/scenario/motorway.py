@@ -138,11 +138,11 @@ def build(folder: str | Path, spec: MotorwaySpec) -> Path:
 class MotorwayDemand:
     """Flows [veh/h], Poisson (SUMO's ``period="exp(...)"``), from t = 0 to the end."""
 
-    av: float = 1500.0
+    av: float = 1200.0
     """AVs entering the AV lane upstream (through traffic and exiting AVs together)."""
     exit_share: float = 0.2
     """Share of those AVs that leave by an off-ramp, spread evenly over the off-ramps."""
-    ramp: float = 200.0
+    ramp: float = 150.0
     """Connected AVs entering by each on-ramp."""
     general: float = 2400.0
     """General traffic on the other lanes."""

@@ -202,6 +202,11 @@ class Session:
         """SUMO's acceleration of a vehicle over the last step [m/s^2]."""
         return self._api.vehicle.getAcceleration(vid)
 
+    def emergency_decel(self, vid: str) -> float:
+        """The hardest a vehicle may brake [m/s^2]: its vType's emergencyDecel (at least its decel)."""
+        vehicle = self._api.vehicle
+        return max(vehicle.getEmergencyDecel(vid), vehicle.getDecel(vid))
+
     def route_ahead(self, vid: str) -> tuple[str, ...]:
         """The edges of a vehicle's route from the one it is on."""
         vehicle = self._api.vehicle

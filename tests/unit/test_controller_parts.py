@@ -500,7 +500,7 @@ def test_the_lane_metrics_start_with_the_summary_then_the_safety_figures():
     stats = LaneStats(acc_sq=40.0, dec_sq=90.0, min_gap=12.5, max_decel=1.5, speed_violations=1, negative_gaps=0)
     metrics = lane_metrics(stats, 2, 5.0)
     assert list(metrics) == ["a_tot", "d_tot", "t_max_s", "merges", "min_gap_m", "max_decel_mps2", "negative_gaps",
-                             "speed_violations"]  # fmt: skip
+                             "speed_violations", "emergency_steps", "emergency_max_decel_mps2"]  # fmt: skip
     assert metrics["a_tot"] == 2.0 and metrics["t_max_s"] == 5.0 and metrics["min_gap_m"] == 12.5
 
 
