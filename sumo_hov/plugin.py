@@ -29,9 +29,9 @@ from collections.abc import Sequence
 
 from sumo_hov.control.arguments import FAILED_MERGES
 from sumo_hov.control.controller import ControlError, HovController
+from sumo_hov.control.entry import speed_warning
 from sumo_hov.control.geometry import MergeSite, SiteError
 from sumo_hov.model.params import Comms, ModelParams
-from sumo_hov.model.ramp_limits import predict_arrival
 from sumo_hov.model.release import open_lane_releases
 from sumo_hov.sumo.discovery import describe, find_sites
 from sumo_hov.sumo.session import Session
@@ -159,33 +159,12 @@ def _driven_types(av_types: Sequence[str], sites: Sequence[SiteSpec]) -> tuple[s
 
 
 def _warn_speed_limits(ctrl: HovController, params: ModelParams) -> None:
-    """Warns of each site whose ramp speed limits bind on the way from x_g to x = 0 (the release
-    rule then predicts m's arrival with the limited speed profile)."""
+    """Warns of each site whose ramp speed limits bind (:func:`sumo_hov.control.entry.speed_warning`,
+    the same words as ``sumo-hov sites``)."""
     for logic in ctrl.sites:
-        if logic.limits is not None:
-            site = logic.site
-            t_free, v_free = predict_arrival(site.hold_x, params, None)
-            t_lim, v_lim = predict_arrival(site.hold_x, params, logic.limits)
-            slowest = min(site.speed_limits, key=lambda piece: piece[2])
-            warnings.warn(
-                f"site {site.name!r}: the ramp's speed limits (lowest {slowest[2]:.1f} m/s at x = {slowest[0]:.0f} m) "
-                f"bind: m reaches x = 0 at {v_lim:.1f} m/s, {t_lim:.1f} s after release (on a straight ramp "
-                f"{v_free:.1f} m/s after {t_free:.1f} s); the release rule predicts with the limited profile "
-                "(docs/MODEL.md, decision 20)"
-                + (
-                    f". Below {SAFE_ENTRY_SPEED:g} m/s the paper's rules collided on the test corridors (b brakes "
-                    "at d_max for many seconds behind so slow a merger): see docs/PLUGIN.md"
-                    if v_lim < SAFE_ENTRY_SPEED
-                    else ""
-                ),
-                SiteWarning,
-                stacklevel=3,  # attach's caller
-            )
-
-
-SAFE_ENTRY_SPEED = 15.0
-"""[m/s] Lowest entry speed at which the paper's rules ran without collision on the test
-corridors (docs/PLUGIN.md, *Tested on purpose-built corridors*): a measured figure, not a bound."""
+        text = speed_warning(logic.site, params)
+        if text is not None:
+            warnings.warn(text, SiteWarning, stacklevel=3)  # attach's caller
 
 
 class SiteWarning(UserWarning):

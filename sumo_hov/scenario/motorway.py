@@ -46,7 +46,7 @@ class MotorwaySpec:
     """Speed limit of each on-ramp [m/s] (default :data:`RAMP_SPEED` for all)."""
     section_length: float = 1000.0
     lanes: int = 3
-    ramp_length: float = 300.0
+    ramp_length: float = 400.0
     way: str = "-4711"
     """The OSM way whose pieces are the mainline edges ``<way>#0``, ``<way>#1``, ..."""
 
@@ -77,7 +77,7 @@ class MotorwaySpec:
 
 def plain_xml(spec: MotorwaySpec) -> tuple[str, str]:
     """Nodes and edges of the motorway before netconvert guesses its ramps."""
-    length, drop = spec.section_length, 0.5 * spec.ramp_length
+    length, drop = spec.section_length, 0.12 * spec.ramp_length  # a shallow join, as real ramps have
     nodes = [f'    <node id="j{j}" x="{j * length:.2f}" y="0.00"/>' for j in range(spec.sections + 1)]
     edges = [f'    <edge id="{spec.section(i)}" from="j{i}" to="j{i + 1}" numLanes="{spec.lanes}" '
              f'speed="{MOTORWAY_SPEED}" priority="10"/>' for i in range(spec.sections)]  # fmt: skip

@@ -30,17 +30,14 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+from sumo_hov.control.entry import speed_warning
 from sumo_hov.control.geometry import MergeSite, SiteError
+from sumo_hov.model.params import ModelParams
 from sumo_hov.sumo.netfile import SumolibQueries, load_net
 from sumo_hov.sumo.queries import NetworkQueries
 from sumo_hov.sumo.sites import SiteSpec, av_path_offsets, resolve_site, resolve_sites
 
-__all__ = ["MERGE_SPEED", "SumolibQueries", "describe", "find_sites", "load_net", "region_length", "spec_to_dict"]
-
-MERGE_SPEED = 29.5
-"""[m/s] The paper's merge speed: a junction lane of a ramp with a lower speed limit gets a
-warning line in :func:`describe` (the controller drives a released vehicle at the model's
-speeds whatever the lane's limit; SUMO drives it there before its release)."""
+__all__ = ["SumolibQueries", "describe", "find_sites", "load_net", "region_length", "spec_to_dict"]
 
 _EPS = 1e-6
 """[m] Tolerance of the region checks (as in :func:`sumo_hov.sumo.sites._check_region_covered`)."""
@@ -316,15 +313,16 @@ def describe(
     sites_or_specs: Sequence[SiteSpec | MergeSite],
     net,
     av_lanes: Sequence[str] | None = None,
-    warn_below: float = MERGE_SPEED,
+    params: ModelParams | None = None,
 ) -> str:
     """The resolved geometry of each site, readable: its lanes with x and speed limits.
 
     Per site: name; ramp lanes and acceleration lanes; x = 0 as lane, position and s along
     the AV lane (= the length of AV lane upstream of x = 0); L; x_g as lane and position; a
     table of the ramp's lanes (junction internal lanes included) with their x span, length and
-    speed limit; a warning line for each junction lane slower than ``warn_below`` (the
-    paper's merge speed 29.5 m/s). ``SiteSpec`` objects are resolved on ``net`` (a path or a
+    speed limit; a warning where the ramp's speed limits bind (the lowest on m's path, the entry
+    speed it gives, the spacing the AVs behind then need: :func:`sumo_hov.control.entry.speed_warning`,
+    for ``params``, default the paper's). ``SiteSpec`` objects are resolved on ``net`` (a path or a
     ``sumolib`` net) and need ``av_lanes``; ``MergeSite`` objects (``ctrl.sites[i].site``,
     ``resolve_sites``) are shown as they are.
     """
@@ -336,11 +334,11 @@ def describe(
     sites = [next(resolved) if isinstance(item, SiteSpec) else item for item in sites_or_specs]
     blocks = []
     for site in sites:
-        blocks.append(_describe_one(site, queries, warn_below))
+        blocks.append(_describe_one(site, queries, params or ModelParams()))
     return "\n\n".join(blocks) + "\n"
 
 
-def _describe_one(site: MergeSite, queries: SumolibQueries, warn_below: float) -> str:
+def _describe_one(site: MergeSite, queries: SumolibQueries, params: ModelParams) -> str:
     lanes = sorted(site.ramp_lanes.items(), key=lambda item: item[1])
     first = min(site.ramp_lanes[lane] for lane in site.accel_lanes)
     ramp = [lane for lane, x in lanes if x < first and not lane.startswith(":")]
@@ -371,9 +369,6 @@ def _describe_one(site: MergeSite, queries: SumolibQueries, warn_below: float) -
         if lane == site.hold_lane:
             role += f", x_g at {site.hold_pos:.2f} m"
         rows.append(f"  {lane:<20} {x:>9.2f} {x + length:>9.2f} {length:>8.2f} {speed:>7.2f}  {role}")
-        if lane.startswith(":") and speed < warn_below:
-            warnings.append(
-                f"  warning: junction lane {lane} has a speed limit of {speed:.2f} m/s, below the merge speed "
-                f"{warn_below:g} m/s"
-            )
+    text = speed_warning(site, params)
+    warnings = [] if text is None else ["  warning: " + text.split(": ", 1)[1]]
     return "\n".join(rows + warnings)

@@ -19,6 +19,7 @@ import corridor_net  # noqa: E402
 
 from sumo_hov.cli.app import main  # noqa: E402
 from sumo_hov.control.geometry import SiteError  # noqa: E402
+from sumo_hov.model.params import ModelParams
 from sumo_hov.sumo.discovery import SumolibQueries, describe, find_sites, spec_to_dict  # noqa: E402
 from sumo_hov.sumo.sites import SiteSpec, resolve_sites  # noqa: E402
 
@@ -128,7 +129,7 @@ def test_the_controller_runs_on_the_discovered_sites(tmp_path):
     assert all(sites[name]["merges"] >= 5 for name in ("onramp_west", "onramp_east"))
 
 
-def test_describe_prints_the_resolved_geometry_and_warns_of_slow_junction_lanes(corridor):
+def test_describe_prints_the_resolved_geometry_and_warns_of_the_limit_that_binds(corridor):
     av = corridor_net.lane_ids("left")["av_lanes"]
     found = find_sites(corridor["left"], av)
     text = describe(found, corridor["left"], av)
@@ -137,9 +138,10 @@ def test_describe_prints_the_resolved_geometry_and_warns_of_slow_junction_lanes(
     assert "x = 0                hw_m1a_2 at 0.00 m, s = 1512.68 m" in west  # hw_in 1502.54 + :B_0_2 10.14
     assert "L                    504.11 m" in west  # hw_m1a_3 248.01 + :C1_0_3 0.10 + hw_m1b_3 256.00
     assert "x_g                  -150.00 m: onramp_west_0 at 316.63 m" in west  # 452.08 - (150 - 14.55)
-    assert "warning: junction lane :B_3_0 has a speed limit of 17.74 m/s" in west
-    assert "warning: junction lane :D_3_0" in text
-    assert "warning" not in describe(found, corridor["left"], av, warn_below=10.0)
+    assert "warning: the ramp's speed limits bind: the lowest on m's path is 17.74 m/s on :B_3_0" in west
+    assert "on :D_3_0" in text.split("site onramp_east")[1]  # the same words as attach's SiteWarning
+    assert "need" in west and "m of spacing to absorb its speed" in west
+    assert "warning" not in describe(found, corridor["left"], av, params=ModelParams(v_max=15.0))
     # resolved sites (what attach holds) are described as they are
     resolved = resolve_sites(SumolibQueries(corridor["left"]), av, found)
     assert describe(resolved, corridor["left"]) == text
