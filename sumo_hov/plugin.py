@@ -33,6 +33,7 @@ from sumo_hov.control.entry import speed_warning
 from sumo_hov.control.geometry import MergeSite, SiteError
 from sumo_hov.model.params import Comms, ModelParams
 from sumo_hov.model.release import open_lane_releases
+from sumo_hov.sumo.av_lane import av_lane_of_class, trace_av_lane
 from sumo_hov.sumo.discovery import describe, find_sites
 from sumo_hov.sumo.session import Session
 from sumo_hov.sumo.sites import SiteSpec, check_ids, check_number, resolve_sites
@@ -46,8 +47,10 @@ __all__ = [
     "MergeSite",
     "HovController",
     "attach",
+    "av_lane_of_class",
     "describe",
     "find_sites",
+    "trace_av_lane",
 ]
 
 

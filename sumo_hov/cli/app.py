@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from sumo_hov.cli import compare, keys, networks, optimise, plot, report, reproduce, run, show, sites, sweep
+from sumo_hov.cli.av_lane import join_id_values
 from sumo_hov.cli.exits import exit_code
 from sumo_hov.model.params import ConfigError
 
@@ -57,6 +58,7 @@ def _dispatch(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """The ``sumo-hov`` command: parse ``argv`` (default: sys.argv), run the command, return its exit code."""
+    argv = join_id_values(list(sys.argv[1:] if argv is None else argv))  # SUMO IDs beginning with '-'
     return exit_code(_dispatch, build_parser().parse_args(argv))
 
 

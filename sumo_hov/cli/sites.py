@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from sumo_hov.cli.av_lane import add_av_lane_options, av_lanes_of
 from sumo_hov.model.params import ConfigError
 
 HELP = "find the merge sites of a network"
@@ -17,8 +18,7 @@ DESCRIPTION = (
 
 def add_arguments(sites: argparse.ArgumentParser) -> None:
     sites.add_argument("net", help="the network (.net.xml)")
-    sites.add_argument("--av-lanes", nargs="+", required=True, metavar="LANE",
-                       help="the normal lanes of the AV lane, upstream to downstream")  # fmt: skip
+    add_av_lane_options(sites)
     sites.add_argument("--hold-x", type=float, default=-150.0, help="x_g [m] (< 0), default -150")
     sites.add_argument("--ramp-types", nargs="+", default=["ramp_av"], metavar="TYPE",
                        help="vTypes of the ramp vehicles (default ramp_av)")  # fmt: skip
@@ -31,14 +31,15 @@ def execute(args: argparse.Namespace) -> int:
 
     try:
         net = load_net(args.net)
-        specs = find_sites(net, args.av_lanes, hold_x=args.hold_x, ramp_types=args.ramp_types)
+        av_lanes = av_lanes_of(args, net)
+        specs = find_sites(net, av_lanes, hold_x=args.hold_x, ramp_types=args.ramp_types)
         if not specs:
-            raise SiteError(f"no merge sites on the AV lane {' '.join(args.av_lanes)} of {args.net}")
-        text = describe(specs, net, args.av_lanes)
+            raise SiteError(f"no merge sites on the AV lane {' '.join(av_lanes)} of {args.net}")
+        text = describe(specs, net, av_lanes)
     except (OSError, SiteError) as err:
         raise ConfigError(str(err)) from None
     if args.json:
-        print(json.dumps({"net": str(args.net), "av_lanes": args.av_lanes,
+        print(json.dumps({"net": str(args.net), "av_lanes": av_lanes,
                           "sites": [spec_to_dict(spec) for spec in specs]}, indent=2))  # fmt: skip
     else:
         print(text, end="")

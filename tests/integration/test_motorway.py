@@ -48,3 +48,38 @@ def test_no_vehicle_is_removed_or_teleported_and_unmerged_ramp_vehicles_merge_la
 def test_every_exiting_av_leaves_by_its_exit_without_a_lane_change(motorway_run):
     assert motorway_run["exiting_avs_arrived"] > 0
     assert motorway_run["left_by_their_exit"] == motorway_run["exiting_avs_arrived"]
+
+
+@pytest.fixture(scope="module")
+def motorway_net(tmp_path_factory):
+    spec = mw.MotorwaySpec()
+    return spec, mw.build(tmp_path_factory.mktemp("motorway_net"), spec)
+
+
+@pytest.mark.parametrize("how", [["--av-lane-from", "-4711#0_0"], ["--av-class", "custom1"], ["--av-lanes", "@LIST"],
+                                 ["--av-lanes", "LANES"], ["--av-lanes", "COMMAS"]])  # fmt: skip
+def test_sites_finds_the_av_lane_from_one_lane_its_class_or_the_list_with_ids_as_typed(motorway_net, how, capsys):
+    import json
+
+    from sumo_hov.cli import main
+
+    spec, net = motorway_net
+    lanes = mw.av_lanes(spec)
+    listed = net.parent / "av_lanes.txt"
+    listed.write_text("\n".join(lanes))
+    args = {"@LIST": [f"@{listed}"], "LANES": lanes, "COMMAS": [",".join(lanes)]}.get(how[1], [how[1]])
+    assert main(["sites", str(net), how[0], *args, "--ramp-types", mw.RAMP_TYPE, "--json"]) == 0
+    found = json.loads(capsys.readouterr().out)
+    assert found["av_lanes"] == lanes and [site["name"] for site in found["sites"]] == ["on0#0", "on1#0"]
+
+
+@pytest.mark.parametrize("args, message", [(["--av-lane-from", "-4711#9_0"], "no lane '-4711#9_0'"),
+                                           (["--av-lane-from", "-4711#0_1"], "not only 'custom1'"),
+                                           (["--av-class", "custom2"], "admits only 'custom2'"),
+                                           ([], "give the AV lane")])  # fmt: skip
+def test_sites_refuses_an_av_lane_it_cannot_find_with_one_line_and_exit_2(motorway_net, args, message, capsys):
+    from sumo_hov.cli import main
+
+    assert main(["sites", str(motorway_net[1]), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
