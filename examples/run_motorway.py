@@ -2,35 +2,23 @@
 
     python examples/run_motorway.py [--duration 1500] [--on-speeds 19.44,11.11] [--seed 1] [--out motorway_run]
 
-Builds the motorway (netconvert --ramps.guess: AddedOnRampEdge acceleration lanes, exits fed by
-a lane split, IDs like -4711#0), finds its merge sites, attaches the controller at every one
-(late merges: no vehicle is removed) and prints the AV lane's and each site's figures, SUMO's
-collisions and teleports, the vehicle balance and whether every exiting AV left by its exit.
+Builds the motorway and its own .sumocfg (netconvert --ramps.guess: AddedOnRampEdge acceleration
+lanes, exits fed by a lane split, IDs like -4711#0), runs it as ``sumo-hov corridor`` does (the
+controller at every merge site found; late merges: no vehicle is removed) and prints the result:
+the AV lane's and each site's figures, SUMO's collisions and teleports, the vehicle balance, the
+delays per vType, and whether every exiting AV left by its exit.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import libsumo
-
+from sumo_hov.experiments.corridor import CorridorRun, read_sumocfg, run_corridor
 from sumo_hov.model.params import ModelParams
-from sumo_hov.plugin import attach, find_sites
 from sumo_hov.scenario import motorway as mw
-from sumo_hov.sumo.netfile import load_net
-
-
-def sumo_args(cfg: Path, folder: Path, seed: int) -> list[str]:
-    """The user's configuration plus what the plugin needs (ballistic steps, physical collisions)."""
-    return ["sumo", "-c", str(cfg), "--step-length", "0.1", "--step-method.ballistic", "true",
-            "--collision.mingap-factor", "0", "--collision.action", "warn", "--time-to-teleport", "-1",
-            "--no-step-log", "true", "--no-warnings", "true", "--seed", str(seed),
-            "--collision-output", str(folder / "collisions.xml"),
-            "--tripinfo-output", str(folder / "tripinfo.xml")]  # fmt: skip
 
 
 def exits_taken(tripinfo: Path) -> tuple[int, int]:
@@ -40,33 +28,16 @@ def exits_taken(tripinfo: Path) -> tuple[int, int]:
 
 
 def run(folder: Path, spec: mw.MotorwaySpec, duration: float, seed: int = 1) -> dict:
-    """One run of the motorway under the plugin; its figures."""
+    """One run of the motorway's own .sumocfg under the plugin (``sumo-hov corridor``'s run); its
+    result, with how the exiting AVs left."""
     p = ModelParams(v_max=mw.MOTORWAY_SPEED)
-    net = mw.build(folder, spec)
-    cfg = mw.write_config(folder, spec, mw.MotorwayDemand(), p, duration)
+    mw.build(folder, spec)
+    config = read_sumocfg(mw.write_config(folder, spec, mw.MotorwayDemand(), p, duration))
     lanes = mw.av_lanes(spec)
-    sites = [dataclasses.replace(s, ramp_types=(mw.RAMP_TYPE,)) for s in find_sites(load_net(net), lanes)]
-    libsumo.start(sumo_args(cfg, folder, seed))
-    balance = {"loaded": 0, "inserted": 0, "arrived": 0, "teleports": 0}
-    try:
-        ctrl = attach(libsumo, lanes, sites, params=p, av_types=(mw.AV_TYPE,))
-        while libsumo.simulation.getTime() < duration:
-            libsumo.simulationStep()
-            ctrl.step()
-            sim = libsumo.simulation
-            balance["loaded"] += sim.getLoadedNumber()
-            balance["inserted"] += sim.getDepartedNumber()
-            balance["arrived"] += sim.getArrivedNumber()
-            balance["teleports"] += sim.getStartingTeleportNumber()
-        balance["running"] = libsumo.vehicle.getIDCount()
-        balance["not_inserted"] = len(libsumo.simulation.getPendingVehicles())
-    finally:
-        libsumo.close()
-    balance["removed"] = balance["inserted"] - balance["arrived"] - balance["running"]
-    exiting, by_exit = exits_taken(folder / "tripinfo.xml")
-    collisions = len(ET.parse(folder / "collisions.xml").getroot())
-    return {"av_lane": ctrl.lane_metrics(duration), "sites": ctrl.site_metrics(duration), "balance": balance,
-            "collisions": collisions, "exiting_avs_arrived": exiting, "left_by_their_exit": by_exit}  # fmt: skip
+    corridor = CorridorRun(config, lambda net: lanes, (mw.AV_TYPE,), (mw.RAMP_TYPE,), p, seed=seed)
+    result = run_corridor(corridor, folder / "run")
+    exiting, by_exit = exits_taken(folder / "run" / "tripinfo.xml")
+    return {**result, "exiting_avs_arrived": exiting, "left_by_their_exit": by_exit}
 
 
 def main() -> None:

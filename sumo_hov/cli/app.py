@@ -13,14 +13,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sumo_hov.cli import compare, keys, networks, optimise, plot, report, reproduce, run, show, sites, sweep
+from sumo_hov.cli import compare, corridor, keys, networks, optimise, plot, report, reproduce, run, show, sites, sweep
 from sumo_hov.cli.av_lane import join_id_values
 from sumo_hov.cli.exits import exit_code
 from sumo_hov.model.params import ConfigError
 
 SUBCOMMANDS = {"run": run, "sweep": sweep, "plot": plot, "report": report, "reproduce": reproduce,
-               "show": show, "keys": keys, "networks": networks, "sites": sites, "optimise": optimise,
-               "compare": compare}  # fmt: skip
+               "show": show, "keys": keys, "networks": networks, "sites": sites, "corridor": corridor,
+               "optimise": optimise, "compare": compare}  # fmt: skip
 """Each command's module (its HELP, DESCRIPTION, add_arguments and execute), in the order of --help."""
 
 COMMANDS = {name: (module.HELP, module.DESCRIPTION) for name, module in SUBCOMMANDS.items()}

@@ -75,3 +75,19 @@ def sumo_statistics(path: Path) -> dict[str, int]:
     safety = ET.parse(path).getroot().find("safety")
     get = (lambda key: int(float(safety.get(key, "nan")))) if safety is not None else (lambda key: -1)
     return {"emergency_stops": get("emergencyStops"), "emergency_brakings": get("emergencyBraking")}
+
+
+def delays_by_type(path: Path) -> dict[str, dict[str, float]]:
+    """Trip delays per vType from SUMO's tripinfo: trips, mean and total ``timeLoss`` (the delay of a
+    trip against free flow) and, apart, mean and total ``departDelay`` (the wait to be inserted)."""
+    sums: dict[str, list[float]] = {}
+    for _, elem in ET.iterparse(path, events=("end",)):
+        if elem.tag == "tripinfo":
+            row = sums.setdefault(elem.get("vType", ""), [0, 0.0, 0.0])
+            row[0] += 1
+            row[1] += float(elem.get("timeLoss"))
+            row[2] += float(elem.get("departDelay"))
+        elem.clear()
+    return {vtype: {"trips": n, "mean_time_loss_s": loss / n, "total_time_loss_s": loss,
+                    "mean_depart_delay_s": wait / n, "total_depart_delay_s": wait}
+            for vtype, (n, loss, wait) in sorted(sums.items())}  # fmt: skip

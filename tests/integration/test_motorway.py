@@ -41,7 +41,7 @@ def test_no_vehicle_is_removed_or_teleported_and_unmerged_ramp_vehicles_merge_la
     balance = motorway_run["balance"]
     assert balance["removed"] == 0 and balance["teleports"] == 0
     assert balance["inserted"] == balance["arrived"] + balance["running"]
-    sites = motorway_run["sites"].values()
+    sites = motorway_run["per_site"].values()
     assert all(site["failed_merges"] == 0 and site["merges"] > 0 for site in sites)
 
 
@@ -83,3 +83,58 @@ def test_sites_refuses_an_av_lane_it_cannot_find_with_one_line_and_exit_2(motorw
     assert main(["sites", str(motorway_net[1]), *args]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def motorway_cfg(tmp_path_factory):
+    from sumo_hov.model.params import ModelParams
+
+    spec, folder = mw.MotorwaySpec(), tmp_path_factory.mktemp("motorway_cfg")
+    mw.build(folder, spec)
+    return mw.write_config(folder, spec, mw.MotorwayDemand(), ModelParams(v_max=mw.MOTORWAY_SPEED), 300.0)
+
+
+CORRIDOR = ["--av-lane-from", "-4711#0_0", "--av-types", mw.AV_TYPE, "--ramp-types", mw.RAMP_TYPE,
+            "--set", f"v_max={mw.MOTORWAY_SPEED}"]  # fmt: skip
+
+
+def test_corridor_runs_a_sumocfg_it_did_not_write_end_to_end(motorway_cfg, tmp_path, capsys):
+    import json
+
+    from sumo_hov.cli import main
+
+    out = tmp_path / "run"
+    assert main(["corridor", str(motorway_cfg), *CORRIDOR, "--duration", "200", "--out", str(out), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert json.loads((out / "result.json").read_text()) == result and (out / "events.csv").is_file()
+    assert result["collisions"] == 0 and result["av_lane"]["negative_gaps"] == 0
+    balance = result["balance"]
+    assert balance["inserted"] == balance["arrived"] + balance["running"] and balance["removed"] == 0
+    assert set(result["per_site"]) == {"on0#0", "on1#0"} and result["av_lane"]["merges"] > 0
+    assert result["options_changed"]["step-method.ballistic"] == [None, "true"]
+    assert {"cav", "car"} <= set(result["delays_by_type"])  # trips that ended: no ramp vehicle yet in 200 s
+
+
+@pytest.mark.parametrize("case, message", [("missing", "cannot read"), ("malformed", "not a SUMO configuration"),
+                                           ("no-net", "names no net-file"), ("no-sites", "no merge sites"),
+                                           ("vtype", "'nope'"), ("set", "model keys only")])  # fmt: skip
+def test_corridor_refuses_bad_input_with_one_line_exit_2_and_nothing_written(motorway_cfg, tmp_path, case, message,
+                                                                            capsys):  # fmt: skip
+    from sumo_hov.cli import main
+
+    cfg, args = motorway_cfg, list(CORRIDOR)
+    if case in ("missing", "malformed", "no-net"):
+        cfg = tmp_path / "bad.sumocfg"
+        if case != "missing":
+            cfg.write_text("<configuration><input>" if case == "malformed" else "<configuration/>")
+    elif case == "no-sites":
+        args[:2] = ["--av-lanes", "-4711#0_0"]
+    elif case == "vtype":
+        args[3] = "nope"
+    else:
+        args += ["--set", "demand.n_plat=3"]
+    out = tmp_path / "out"
+    assert main(["corridor", str(cfg), *args, "--duration", "50", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()

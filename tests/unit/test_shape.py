@@ -12,7 +12,7 @@ MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 50
 MAX_CONTROLLER_LINES = 250
 
-LAYERS = ("files", "model", "control", "sumo", "scenario", "analysis", "experiments", "plugin", "cli", "__main__")
+LAYERS = ("files", "model", "control", "sumo", "plugin", "scenario", "analysis", "experiments", "cli", "__main__")
 """Bottom to top: a module imports from its own layer or the ones below it (``sumo_hov`` itself: its version)."""
 
 

@@ -1,0 +1,157 @@
+"""``sumo-hov corridor``: a researcher's own SUMO configuration run under the controller, attached
+at every merge site found on the AV lane (docs/PLUGIN.md, *Your OSM corridor*).
+
+The ``.sumocfg`` is the user's: its network, routes, additional files and options stay. Added or
+overridden are only what the plugin needs (ballistic steps, collisions as physical overlaps,
+warned and written, no teleports, the trip and collision outputs into the run folder, SUMO's
+seed); ``result.json`` lists them. The run folder holds SUMO's outputs, ``events.csv`` and
+``result.json``: the AV lane's and each site's figures, the sites, the vehicle balance and the
+trip delays per vType.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sumo_hov import __version__
+from sumo_hov.analysis.events import write_events
+from sumo_hov.analysis.tables import clean_row
+from sumo_hov.control.geometry import SiteError
+from sumo_hov.files import RunFolder
+from sumo_hov.model.params import ConfigError, ModelParams
+from sumo_hov.plugin import attach, find_sites
+from sumo_hov.sumo.discovery import load_net, spec_to_dict
+from sumo_hov.sumo.outputs import count_collisions, delays_by_type
+from sumo_hov.sumo.session import Session, SumoError, sumo_version
+
+NEEDED = {"step-method.ballistic": "true", "collision.mingap-factor": "0", "collision.action": "warn",
+          "time-to-teleport": "-1"}  # fmt: skip
+"""SUMO options the plugin needs (docs/PLUGIN.md, *SUMO options the plugin needs*)."""
+
+
+@dataclass(frozen=True)
+class SumoConfig:
+    """What a ``.sumocfg`` says: its file, the network it names, and every option it sets."""
+
+    path: Path
+    net: Path
+    options: dict[str, str]
+
+
+def read_sumocfg(path: str | Path) -> SumoConfig:
+    """The configuration at ``path``; ConfigError (one line) for a missing or malformed file, or a
+    network or route/additional file it names that does not exist."""
+    path = Path(path)
+    try:
+        root = ET.parse(path).getroot()
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read the SUMO configuration: {err.strerror}") from None
+    except ET.ParseError as err:
+        raise ConfigError(f"{path}: not a SUMO configuration: {err}") from None
+    options = {elem.tag: elem.get("value", "") for elem in root.iter() if elem.get("value") is not None}
+    if "net-file" not in options:
+        raise ConfigError(f"{path}: names no net-file")
+    for key in ("net-file", "route-files", "additional-files"):
+        for name in filter(None, options.get(key, "").replace(",", " ").split()):
+            if not (path.parent / name).is_file():
+                raise ConfigError(f"{path}: {key} {name!r} does not exist")
+    return SumoConfig(path, path.parent / options["net-file"], options)
+
+
+def sumo_args(cfg: SumoConfig, folder: RunFolder, seed: int) -> tuple[list[str], dict[str, tuple[str | None, str]]]:
+    """SUMO's options for the run (after ``-c``) and what they add or change: option -> (the
+    configuration's value or None, the run's)."""
+    wanted = {**NEEDED, "tripinfo-output": str(folder / folder.TRIPINFO), "seed": str(seed),
+              "collision-output": str(folder / folder.COLLISIONS)}  # fmt: skip
+    if "step-length" not in cfg.options:
+        wanted["step-length"] = "0.1"
+    changes = {key: (cfg.options.get(key), value) for key, value in wanted.items() if cfg.options.get(key) != value}
+    args = ["-c", str(cfg.path)] + [item for key, value in wanted.items() for item in (f"--{key}", value)]
+    return args, changes
+
+
+@dataclass(frozen=True)
+class CorridorRun:
+    """One run of a user's configuration under the controller."""
+
+    config: SumoConfig
+    av_lanes: Callable[[Any], list[str]]
+    """The sumolib network -> the AV lane's lanes (a list, a trace or a class: cli/av_lane.py)."""
+    av_types: tuple[str, ...]
+    ramp_types: tuple[str, ...]
+    params: ModelParams = dataclasses.field(default_factory=ModelParams)
+    hold_x: float = -150.0
+    duration: float | None = None
+    seed: int = 1
+
+    def sites(self):
+        """The AV lane and its merge sites on the configuration's network; SiteError if none."""
+        net = load_net(self.config.net)
+        lanes = self.av_lanes(net)
+        specs = find_sites(net, lanes, hold_x=self.hold_x, ramp_types=self.ramp_types)
+        if not specs:
+            raise SiteError(f"no merge sites on the AV lane {' '.join(lanes[:3])} ... of {self.config.net}")
+        return lanes, specs
+
+
+def run_corridor(run: CorridorRun, out: str | Path, gui: bool = False) -> dict[str, Any]:
+    """Run ``run`` into the folder ``out``; its result (also in ``result.json``, written last)."""
+    lanes, specs = run.sites()  # bad input fails before anything is written
+    folder, fresh = RunFolder(Path(out)), not Path(out).exists()
+    folder.start()
+    args, changes = sumo_args(run.config, folder, run.seed)
+    session = Session(args, backend="traci" if gui else "libsumo", gui=gui)
+    try:
+        api = session.api
+        ctrl = attach(api, lanes, specs, params=run.params, av_types=run.av_types, backend=session.backend)
+        balance, t_end = _simulate(api, ctrl, run.duration or _end(run.config))
+    except SiteError:  # bad input SUMO's start revealed (a vType it has not loaded): nothing is kept
+        if fresh:
+            shutil.rmtree(folder.path, ignore_errors=True)
+        raise
+    except SumoError as err:
+        folder.fail(err)
+        raise
+    finally:
+        session.close()
+    write_events(folder / folder.EVENTS, ctrl.events)
+    result = {"sumocfg": str(run.config.path), "options_changed": {k: list(v) for k, v in changes.items()},
+              "av_lanes": lanes, "sites": [spec_to_dict(spec) for spec in specs], "t_end_s": t_end,
+              "av_lane": clean_row(ctrl.lane_metrics(t_end)), "balance": balance,
+              "per_site": {name: clean_row(m) for name, m in ctrl.site_metrics(t_end).items()},
+              "collisions": count_collisions(folder / folder.COLLISIONS),
+              "delays_by_type": delays_by_type(folder / folder.TRIPINFO), "seed": run.seed,
+              "params": dataclasses.asdict(run.params), "sumo_version": sumo_version(),
+              "sumo_hov_version": __version__}  # fmt: skip
+    folder.finish(result)
+    return result
+
+
+def _end(cfg: SumoConfig) -> float | None:
+    """The configuration's own end time [s], if it sets one."""
+    try:
+        return float(cfg.options["end"]) if "end" in cfg.options else None
+    except ValueError:
+        raise ConfigError(f"{cfg.path}: end {cfg.options['end']!r} is not a time in seconds") from None
+
+
+def _simulate(api, ctrl, duration: float | None) -> tuple[dict[str, int], float]:
+    """Step to ``duration`` (or until SUMO has no vehicle left to run); the vehicle balance."""
+    sim, balance = api.simulation, dict.fromkeys(("loaded", "inserted", "arrived", "teleports"), 0)
+    while (duration is None or sim.getTime() < duration) and sim.getMinExpectedNumber() > 0:
+        api.simulationStep()
+        ctrl.step()
+        balance["loaded"] += sim.getLoadedNumber()
+        balance["inserted"] += sim.getDepartedNumber()
+        balance["arrived"] += sim.getArrivedNumber()
+        balance["teleports"] += sim.getStartingTeleportNumber()
+    balance["running"] = api.vehicle.getIDCount()
+    balance["not_inserted"] = len(sim.getPendingVehicles())
+    balance["removed"] = balance["inserted"] - balance["arrived"] - balance["running"]
+    return balance, sim.getTime()
