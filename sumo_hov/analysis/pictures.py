@@ -19,6 +19,7 @@ without reading the image; :func:`draw_run` draws a whole run folder.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -97,10 +98,12 @@ def draw_run(run_dir: Path, out_dir: Path, merge: int | None = None, site: str |
     names = [s["name"] for s in traj.sites]
     if site is not None and site not in names:
         raise NoTrajectoriesError(f"--site {site}: the run's sites are {', '.join(names)}")
-    out = {"sites": {}, "files": {}}
+    out, fresh = {"sites": {}, "files": {}}, not Path(out_dir).exists()
     for name in names if site is None else [site]:
         try:
             out["sites"][name], out["files"][name] = draw_site(traj, name, out_dir, merge)
-        except IndexError as err:
+        except IndexError as err:  # e.g. --merge beyond the site's merges: nothing is left behind
+            if fresh:
+                shutil.rmtree(out_dir, ignore_errors=True)
             raise NoTrajectoriesError(str(err)) from None
     return out

@@ -124,7 +124,20 @@ def _fcd_in_sites(raw, sites: list[dict[str, Any]], step_length: float):
 
 
 def load(folder: Path) -> Trajectories:
-    """Read a run folder's trajectories (:func:`check_folder` first)."""
+    """Read a run folder's trajectories (:func:`check_folder` first); a file that cannot be read
+    back (cut short, damaged) is a :class:`NoTrajectoriesError` naming it."""
+    import pyarrow
+
+    try:
+        return _load(folder)
+    except NoTrajectoriesError:
+        raise
+    except (pyarrow.ArrowException, OSError, ValueError, KeyError) as err:
+        reason = f"{type(err).__name__}: {str(err).splitlines()[0][:120] if str(err) else 'damaged'}"
+        raise NoTrajectoriesError(f"{folder}: its trajectory files cannot be read ({reason})") from None
+
+
+def _load(folder: Path) -> Trajectories:
     import pandas as pd
 
     run = check_folder(folder)

@@ -182,6 +182,7 @@ def test_show_refuses_a_folder_without_trajectories_with_exit_2_and_one_line(run
     assert "not a run folder" in capsys.readouterr().err
     assert main(["show", str(runs[1][1]), "--merge", "999", "--out", str(tmp_path / "p")]) == 2
     assert "merges" in capsys.readouterr().err
+    assert not (tmp_path / "p").exists()  # nothing written
     assert main(["show", str(runs[1][1]), "--site", "nowhere", "--out", str(tmp_path / "p")]) == 2
     assert "ramp" in capsys.readouterr().err
     (runs[1][1] / RunFolder.INCOMPLETE).write_text("started\n")
@@ -228,3 +229,18 @@ def test_show_draws_every_site_of_a_plugin_corridor_from_its_trajectories(tmp_pa
         assert data["queue"]["waits_at_release"]["wait"].mean() == pytest.approx(metrics[name]["mean_wait_s"])
         assert len(out["files"][name]) == 6
     assert Path(tmp_path / "pictures" / "merge-r1.svg").exists()
+
+
+def test_show_refuses_a_run_whose_trajectory_file_is_cut_short_with_exit_2_one_line_and_nothing_written(
+    runs, tmp_path, capsys
+):
+    import shutil
+
+    damaged = tmp_path / "run"
+    shutil.copytree(runs[1][1], damaged)
+    trace = damaged / RunFolder.TRACE
+    trace.write_bytes(trace.read_bytes()[: trace.stat().st_size // 2])
+    assert main(["show", str(damaged), "--out", str(tmp_path / "pics")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be read" in err and err.count("\n") == 1
+    assert not (tmp_path / "pics").exists()
