@@ -55,6 +55,8 @@ def _listed(values: list[str]) -> list[str]:
                     lanes += _listed(Path(item[1:]).read_text(encoding="utf-8").split())
                 except OSError as err:
                     raise ConfigError(f"--av-lanes: cannot read {item[1:]}: {err.strerror}") from None
+                except UnicodeDecodeError:
+                    raise ConfigError(f"--av-lanes: {item[1:]} is not a text file of lane IDs") from None
             elif item:
                 lanes.append(item)
     return lanes

@@ -20,6 +20,8 @@ from sumo_hov.model.kinematics import emergency_need
 from sumo_hov.model.params import ModelParams
 
 _TOL = 1e-9
+CREEP = 0.05
+"""[m/s] A closing speed below this is rounding or creeping in a queue, never an emergency."""
 EMERGENCY_DECEL = 9.0
 """[m/s^2] The emergency layer's cap where the vehicle's own is not known (SUMO's default emergencyDecel)."""
 LEAVE_DRIFT = 3.0
@@ -156,7 +158,7 @@ class AccLoop:
                 a_des = min(a_des, overrides[i])
             if braking and i in braking:
                 a_des = -d_prime
-            if i + 1 < n and (v > vs[i + 1] or lead.a < -d_prime):  # can braking at d_max keep D? (decision 26)
+            if i + 1 < n and (v > vs[i + 1] + CREEP or lead.a < -d_prime):  # can d_max keep D? (decision 26)
                 a_des = self._emergency(vid, xs[i + 1] - x, v, vs[i + 1], lead.a, a, a_des)
             if trace is not None:
                 trace.av(vid, x, v, a, a_des, a_eq1, a_capped, bool(braking) and i in braking)

@@ -113,9 +113,10 @@ class SiteStats:
     merges: int = 0
     failed_merges: int = 0
     late_merges: int = 0
-    """Ramp vehicles that reached L unmerged, stopped there and merged from there (decision 25)."""
+    """Ramp vehicles that reached L unmerged and stopped there to merge late (decision 25; one
+    still waiting at the end of the run counts too)."""
     late_waits: list[float] = field(default_factory=list)
-    """Their time from reaching L to their merge [s]."""
+    """The time from reaching L to the merge of those that merged [s]."""
     waits: list[float] = field(default_factory=list)
     """Head-of-queue waits at x_g [s]."""
     queue_times: list[float] = field(default_factory=list)

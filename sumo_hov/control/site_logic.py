@@ -49,8 +49,8 @@ def _speed_limits(site: MergeSite, p: ModelParams, late: bool) -> tuple[SpeedLim
     if not pieces:
         return None, None
     limits = SpeedLimits(pieces, p.d_max)
-    if not ramp_limits_bind(site.hold_x, site.merge_length, p, limits):
-        return None, None
+    if not late and not ramp_limits_bind(site.hold_x, site.merge_length, p, limits):
+        return None, None  # (the stop at L always binds: it lies past L, where ramp_limits_bind does not look)
     try:
         return limits, limited_arrival(site.hold_x, p, limits)
     except ValueError as err:  # a lane limited to 0 m/s: m never arrives

@@ -23,6 +23,8 @@ from sumo_hov import __version__
 from sumo_hov.analysis.events import write_events
 from sumo_hov.analysis.tables import clean_row
 from sumo_hov.control.geometry import SiteError
+from sumo_hov.control.policing import ControlError
+from sumo_hov.experiments.runner import advance
 from sumo_hov.files import RunFolder
 from sumo_hov.model.params import ConfigError, ModelParams
 from sumo_hov.plugin import attach, find_sites
@@ -102,24 +104,29 @@ class CorridorRun:
 
 def run_corridor(run: CorridorRun, out: str | Path, gui: bool = False) -> dict[str, Any]:
     """Run ``run`` into the folder ``out``; its result (also in ``result.json``, written last)."""
+    duration = run.duration or _end(run.config)
+    if duration is None:
+        raise ConfigError(f"{run.config.path}: sets no end time: give --duration")
     lanes, specs = run.sites()  # bad input fails before anything is written
     folder, fresh = RunFolder(Path(out)), not Path(out).exists()
     folder.start()
     args, changes = sumo_args(run.config, folder, run.seed)
-    session = Session(args, backend="traci" if gui else "libsumo", gui=gui)
+    session = None
     try:
-        api = session.api
-        ctrl = attach(api, lanes, specs, params=run.params, av_types=run.av_types, backend=session.backend)
-        balance, t_end = _simulate(api, ctrl, run.duration or _end(run.config))
+        session = Session(args + (["--start", "true", "--quit-on-end", "true"] if gui else []),
+                          backend="traci" if gui else "libsumo", gui=gui)  # fmt: skip
+        ctrl = attach(session.api, lanes, specs, params=run.params, av_types=run.av_types, backend=session.backend)
+        balance, t_end = _simulate(session, ctrl, duration)
     except SiteError:  # bad input SUMO's start revealed (a vType it has not loaded): nothing is kept
         if fresh:
             shutil.rmtree(folder.path, ignore_errors=True)
         raise
-    except SumoError as err:
+    except (SumoError, ControlError, RuntimeError) as err:
         folder.fail(err)
-        raise
+        raise SumoError(f"{type(err).__name__}: {err}") from err
     finally:
-        session.close()
+        if session is not None:
+            session.close()
     write_events(folder / folder.EVENTS, ctrl.events)
     result = {"sumocfg": str(run.config.path), "options_changed": {k: list(v) for k, v in changes.items()},
               "av_lanes": lanes, "sites": [spec_to_dict(spec) for spec in specs], "t_end_s": t_end,
@@ -141,12 +148,12 @@ def _end(cfg: SumoConfig) -> float | None:
         raise ConfigError(f"{cfg.path}: end {cfg.options['end']!r} is not a time in seconds") from None
 
 
-def _simulate(api, ctrl, duration: float | None) -> tuple[dict[str, int], float]:
+def _simulate(session: Session, ctrl, duration: float) -> tuple[dict[str, int], float]:
     """Step to ``duration`` (or until SUMO has no vehicle left to run); the vehicle balance."""
+    api = session.api
     sim, balance = api.simulation, dict.fromkeys(("loaded", "inserted", "arrived", "teleports"), 0)
-    while (duration is None or sim.getTime() < duration) and sim.getMinExpectedNumber() > 0:
-        api.simulationStep()
-        ctrl.step()
+    while sim.getTime() < duration and sim.getMinExpectedNumber() > 0:
+        advance(session, 1, (ctrl.step,))
         balance["loaded"] += sim.getLoadedNumber()
         balance["inserted"] += sim.getDepartedNumber()
         balance["arrived"] += sim.getArrivedNumber()

@@ -58,7 +58,8 @@ def emergency_decel(room: float, u: float, a: float, tau: float) -> float:
     disc = half_b * half_b - tau * tau * c * c
     if half_b <= 0.0 or disc < 0.0:
         return math.inf
-    return (half_b - math.sqrt(disc)) / (tau * tau)
+    root = (half_b - math.sqrt(disc)) / (tau * tau)
+    return root if root >= -a else math.inf  # a root below -a is outside the quadratic's case: none suffices
 
 
 def emergency_need(room: float, v: float, v_lead: float, a_lead: float, a: float, tau: float) -> float:

@@ -33,13 +33,24 @@ class _Chains:
         self.av_class = av_class
         self._reach: dict[str, float] = {}
 
-    def reach(self, lane, seen: frozenset = frozenset()) -> float:
-        """Length [m] of the longest chain of reserved lanes starting with ``lane``."""
-        lid = lane.getID()
-        if lid not in self._reach:
-            nxt = [n for n in _next_lanes(lane, self.av_class) if n.getID() not in seen | {lid}]
-            self._reach[lid] = lane.getLength() + max((self.reach(n, seen | {lid}) for n in nxt), default=0.0)
-        return self._reach[lid]
+    def reach(self, lane) -> float:
+        """Length [m] of the longest chain of reserved lanes starting with ``lane`` (found without
+        recursion: a corridor's AV lane may have thousands of lanes)."""
+        stack, on_path = [(lane, False)], set()
+        while stack:
+            node, expanded = stack.pop()
+            lid = node.getID()
+            if lid in self._reach:
+                continue
+            nxt = _next_lanes(node, self.av_class)
+            if expanded:
+                on_path.discard(lid)
+                self._reach[lid] = node.getLength() + max((self._reach.get(n.getID(), 0.0) for n in nxt), default=0.0)
+                continue
+            on_path.add(lid)
+            stack.append((node, True))
+            stack += [(n, False) for n in nxt if n.getID() not in self._reach and n.getID() not in on_path]
+        return self._reach[lane.getID()]
 
     def follow(self, first) -> list[str]:
         """The chain from ``first``: at each lane the reserved successor that runs furthest."""

@@ -71,3 +71,17 @@ def test_a_leader_in_appendix_a_braking_is_not_taken_to_stop():
     a_des = -1.0
     assert loop._emergency("av.1", 45.0, 38.0, 37.0, -P.brake_factor * P.d_max, 0.0, a_des) == a_des
     assert loop._emergency("av.1", 45.0, 38.0, 37.0, -6.0, 0.0, a_des) < -P.d_max
+
+
+def test_a_vehicle_braking_harder_than_the_quadratic_allows_gets_no_false_relief():
+    """The quadratic's smaller root holds only at or above -a: an AV already braking at 8.5 m/s^2
+    that needs more is not told 1.67 m/s^2 (review finding)."""
+    need = emergency_decel(2.0, 6.0, -8.5, P.tau)
+    assert need == math.inf or need >= 8.5
+    assert used_up(6.0, -8.5, min(need, 9.0), P.tau) < used_up(6.0, -8.5, 1.67, P.tau)
+
+
+def test_a_closing_speed_of_rounding_size_is_no_emergency():
+    from sumo_hov.control.acc_loop import CREEP
+
+    assert 0.0 < CREEP <= 0.1

@@ -275,3 +275,16 @@ def test_a_site_that_sees_too_little_of_the_av_lane_upstream_does_not_release_on
     waiting_head(logic, reader)
     logic.decide(0.2, FakeView([]), {})
     assert logic.attempt.phase is Phase.WAITING
+
+
+def test_with_late_merges_m_can_always_stop_at_l_even_on_a_ramp_without_limits():
+    """Decision 25: the stop just past L binds whatever the ramp's own limits (review finding:
+    ramp_limits_bind does not look past L, so a straight ramp's m drove on)."""
+    import math
+
+    from sumo_hov.control.site_logic import _speed_limits
+
+    assert _speed_limits(SITE, P, late=False) == (None, None)  # the paper's ramp: no limits
+    limits, _ = _speed_limits(SITE, P, late=True)
+    assert limits.envelope(SITE.merge_length - 20.0, P.v_max) == pytest.approx(math.sqrt(2 * P.d_max * 20.0))
+    assert limits.envelope(SITE.merge_length, P.v_max) == 0.0
