@@ -46,6 +46,13 @@ def add_av_lane_options(parser: argparse.ArgumentParser) -> None:
                              "with --av-lane-from: the class to keep to, default custom1)")  # fmt: skip
 
 
+def add_site_options(parser: argparse.ArgumentParser) -> None:
+    """What finding the sites needs beside the AV lane: x_g and the ramp vehicles' vTypes."""
+    parser.add_argument("--hold-x", type=float, default=-150.0, help="x_g [m] (< 0), default -150")
+    parser.add_argument("--ramp-types", nargs="+", default=["ramp_av"], metavar="TYPE",
+                        help="vTypes of the ramp vehicles (default ramp_av)")  # fmt: skip
+
+
 def _listed(values: list[str]) -> list[str]:
     lanes = []
     for value in values:

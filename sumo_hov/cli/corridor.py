@@ -8,7 +8,7 @@ import json
 import time
 from pathlib import Path
 
-from sumo_hov.cli.av_lane import add_av_lane_options, av_lanes_of
+from sumo_hov.cli.av_lane import add_av_lane_options, add_site_options, av_lanes_of
 from sumo_hov.cli.options import add_set_option, check_out, out_folder
 from sumo_hov.model.params import ConfigError, ModelParams
 
@@ -28,9 +28,7 @@ def add_arguments(corridor: argparse.ArgumentParser) -> None:
     add_av_lane_options(corridor)
     corridor.add_argument("--av-types", nargs="+", default=["av"], metavar="TYPE",
                           help="vTypes of the mainline AVs (default av)")  # fmt: skip
-    corridor.add_argument("--ramp-types", nargs="+", default=["ramp_av"], metavar="TYPE",
-                          help="vTypes of the ramp vehicles (default ramp_av)")  # fmt: skip
-    corridor.add_argument("--hold-x", type=float, default=-150.0, help="x_g [m] (< 0), default -150")
+    add_site_options(corridor)
     add_set_option(corridor)
     corridor.add_argument("--duration", type=float, help="simulated time [s] (default: the configuration's end)")
     corridor.add_argument("--seed", type=int, default=1, help="SUMO's seed (default 1)")

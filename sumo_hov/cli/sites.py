@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from sumo_hov.cli.av_lane import add_av_lane_options, av_lanes_of
+from sumo_hov.cli.av_lane import add_av_lane_options, add_site_options, av_lanes_of
 from sumo_hov.model.params import ConfigError
 
 HELP = "find the merge sites of a network"
@@ -19,9 +19,7 @@ DESCRIPTION = (
 def add_arguments(sites: argparse.ArgumentParser) -> None:
     sites.add_argument("net", help="the network (.net.xml)")
     add_av_lane_options(sites)
-    sites.add_argument("--hold-x", type=float, default=-150.0, help="x_g [m] (< 0), default -150")
-    sites.add_argument("--ramp-types", nargs="+", default=["ramp_av"], metavar="TYPE",
-                       help="vTypes of the ramp vehicles (default ramp_av)")  # fmt: skip
+    add_site_options(sites)
     sites.add_argument("--json", action="store_true", help="print the SiteSpecs as one JSON object")
 
 
