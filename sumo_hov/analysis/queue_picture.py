@@ -26,7 +26,7 @@ def release_waits(traj: Trajectories, site: str) -> pd.DataFrame:
     ``mean_wait_s``."""
     rel = site_events(traj, site, "release")[["time", "vehicle"]]
     first = head_waits(traj, site).groupby("vehicle")["time"].min()
-    since = rel["vehicle"].map(first)
+    since = rel["vehicle"].map(first).astype(float)  # float also where the site released nobody
     return rel.assign(wait=(rel["time"] - since).fillna(0.0)).reset_index(drop=True)
 
 

@@ -117,3 +117,10 @@ def check_out(path: Path) -> None:
         os.unlink(test)
     except OSError as err:
         raise ConfigError(f"--out {path}: cannot write there ({err.strerror or err})") from None
+
+
+def add_emissions_option(parser: argparse.ArgumentParser) -> None:
+    """``--no-emissions``: without SUMO's emissions device (CO2, fuel and electricity per vType
+    and vClass in result.json; it costs SUMO about 40% more time)."""
+    parser.add_argument("--no-emissions", dest="emissions", action="store_false",
+                        help="without SUMO's emissions device (no CO2, fuel, electricity; faster)")  # fmt: skip

@@ -10,7 +10,14 @@ from pathlib import Path
 
 from sumo_hov.analysis.registry import METRICS
 from sumo_hov.cli.exits import EXIT_INVARIANTS
-from sumo_hov.cli.options import add_scenario_argument, add_set_option, check_out, out_folder, scenario_from_args
+from sumo_hov.cli.options import (
+    add_emissions_option,
+    add_scenario_argument,
+    add_set_option,
+    check_out,
+    out_folder,
+    scenario_from_args,
+)
 from sumo_hov.model.params import ConfigError
 from sumo_hov.scenario.config import Scenario
 
@@ -37,6 +44,7 @@ def add_arguments(run: argparse.ArgumentParser) -> None:
     run.add_argument("--strict", action="store_true", help="exit with code 3 if a safety invariant was violated")
     run.add_argument("--fcd", action="store_true",
                      help="write the trajectories of the merge area and ramp (docs/PICTURES.md)")  # fmt: skip
+    add_emissions_option(run)
 
 
 def format_table(result: dict) -> str:
@@ -78,7 +86,8 @@ def _simulate(scenario: Scenario, out: Path, args: argparse.Namespace) -> dict:
 
         bar = tqdm(total=scenario.run.duration, unit="sim s", desc="simulating", leave=False)
     try:
-        return run_scenario(scenario, out, gui=args.gui, on_step=(bar.update if bar else None), fcd=args.fcd)
+        return run_scenario(scenario, out, gui=args.gui, on_step=(bar.update if bar else None), fcd=args.fcd,
+                            emissions=args.emissions)  # fmt: skip
     finally:
         if bar is not None:
             bar.close()

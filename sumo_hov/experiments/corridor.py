@@ -22,14 +22,15 @@ from typing import Any
 from sumo_hov import __version__
 from sumo_hov.analysis.events import write_events
 from sumo_hov.analysis.tables import clean_row
+from sumo_hov.analysis.trajectory_files import plugin_fcd_options, write_trajectories
 from sumo_hov.control.geometry import SiteError
 from sumo_hov.control.policing import ControlError
-from sumo_hov.experiments.runner import advance
+from sumo_hov.experiments.runner import EMISSIONS_OPTIONS, advance
 from sumo_hov.files import RunFolder
 from sumo_hov.model.params import ConfigError, ModelParams
 from sumo_hov.plugin import attach, find_sites
 from sumo_hov.sumo.discovery import load_net, spec_to_dict
-from sumo_hov.sumo.outputs import count_collisions, delays_by_type
+from sumo_hov.sumo.outputs import count_collisions, trip_tables
 from sumo_hov.sumo.session import Session, SumoError, sumo_version
 
 NEEDED = {"step-method.ballistic": "true", "collision.mingap-factor": "0", "collision.action": "warn",
@@ -45,6 +46,15 @@ class SumoConfig:
     net: Path
     options: dict[str, str]
 
+    def demand_files(self) -> list[Path]:
+        """The route and additional files the configuration names (where its vTypes are)."""
+        return [path for _, path in _named_files(self.path, self.options, ("route-files", "additional-files"))]
+
+
+def _named_files(cfg: Path, options: dict[str, str], keys: tuple[str, ...]) -> list[tuple[str, Path]]:
+    """(option, file) for every file the options ``keys`` of the configuration ``cfg`` name."""
+    return [(key, cfg.parent / name) for key in keys for name in options.get(key, "").replace(",", " ").split()]
+
 
 def read_sumocfg(path: str | Path) -> SumoConfig:
     """The configuration at ``path``; ConfigError (one line) for a missing or malformed file, or a
@@ -59,18 +69,25 @@ def read_sumocfg(path: str | Path) -> SumoConfig:
     options = {elem.tag: elem.get("value", "") for elem in root.iter() if elem.get("value") is not None}
     if "net-file" not in options:
         raise ConfigError(f"{path}: names no net-file")
-    for key in ("net-file", "route-files", "additional-files"):
-        for name in filter(None, options.get(key, "").replace(",", " ").split()):
-            if not (path.parent / name).is_file():
-                raise ConfigError(f"{path}: {key} {name!r} does not exist")
+    for key, named in _named_files(path, options, ("net-file", "route-files", "additional-files")):
+        if not named.is_file():
+            raise ConfigError(f"{path}: {key} {str(named)!r} does not exist")
     return SumoConfig(path, path.parent / options["net-file"], options)
 
 
-def sumo_args(cfg: SumoConfig, folder: RunFolder, seed: int) -> tuple[list[str], dict[str, tuple[str | None, str]]]:
+def sumo_args(
+    cfg: SumoConfig, folder: RunFolder, seed: int, emissions: bool = True
+) -> tuple[list[str], dict[str, tuple[str | None, str]]]:
     """SUMO's options for the run (after ``-c``) and what they add or change: option -> (the
-    configuration's value or None, the run's)."""
+    configuration's value or None, the run's). An ``output-prefix`` of the configuration is
+    cleared (it would move the outputs the run reads); ``emissions`` puts SUMO's emissions
+    device (its default model) on every vehicle."""
     wanted = {**NEEDED, "tripinfo-output": str(folder / folder.TRIPINFO), "seed": str(seed),
               "collision-output": str(folder / folder.COLLISIONS)}  # fmt: skip
+    if cfg.options.get("output-prefix"):
+        wanted["output-prefix"] = ""
+    if emissions:
+        wanted[EMISSIONS_OPTIONS[0].removeprefix("--")] = EMISSIONS_OPTIONS[1]
     if "step-length" not in cfg.options:
         wanted["step-length"] = "0.1"
     changes = {key: (cfg.options.get(key), value) for key, value in wanted.items() if cfg.options.get(key) != value}
@@ -92,6 +109,11 @@ class CorridorRun:
     duration: float | None = None
     seed: int = 1
 
+    emissions: bool = True
+    """SUMO's emissions device on every vehicle: CO2, fuel and electricity per vType and vClass."""
+    fcd: bool = False
+    """Write the sites' trajectories for ``sumo-hov show`` (docs/PICTURES.md)."""
+
     def sites(self):
         """The AV lane and its merge sites on the configuration's network; SiteError if none."""
         net = load_net(self.config.net)
@@ -110,13 +132,41 @@ def run_corridor(run: CorridorRun, out: str | Path, gui: bool = False) -> dict[s
     lanes, specs = run.sites()  # bad input fails before anything is written
     folder, fresh = RunFolder(Path(out)), not Path(out).exists()
     folder.start()
-    args, changes = sumo_args(run.config, folder, run.seed)
+    args, changes = sumo_args(run.config, folder, run.seed, run.emissions)
+    if run.fcd:  # the sites' trajectories for `show`, in the run folder
+        fcd = plugin_fcd_options(folder.path, run.config.net, lanes, specs)
+        args += fcd
+        changes.update({k[2:]: (run.config.options.get(k[2:]), v) for k, v in zip(fcd[::2], fcd[1::2], strict=True)})
+    ctrl, balance, t_end = _run_session(run, (lanes, specs), args, duration, gui, folder, fresh)
+    if run.fcd:
+        write_trajectories(folder.path, ctrl)
+    else:
+        write_events(folder / folder.EVENTS, ctrl.events)
+    result = {"sumocfg": str(run.config.path), "options_changed": {k: list(v) for k, v in changes.items()},
+              "av_lanes": lanes, "sites": [spec_to_dict(spec) for spec in specs], "t_end_s": t_end,
+              "av_lane": clean_row(ctrl.lane_metrics(t_end)), "balance": balance,
+              "per_site": {name: clean_row(m) for name, m in ctrl.site_metrics(t_end).items()},
+              "collisions": count_collisions(folder / folder.COLLISIONS),
+              **trip_tables(folder / folder.TRIPINFO, run.config.demand_files()), "seed": run.seed,
+              "params": dataclasses.asdict(run.params), "sumo_version": sumo_version(),
+              "sumo_hov_version": __version__}  # fmt: skip
+    folder.finish(result)
+    return result
+
+
+def _run_session(run: CorridorRun, sites, args: list[str], duration: float, gui: bool, folder: RunFolder, fresh: bool):
+    """SUMO started with ``args``, the controller attached at ``sites`` (the AV lane, the
+    SiteSpecs), stepped to ``duration``: (controller, vehicle balance, end time). A vType SUMO
+    has not loaded is bad input (SiteError, a fresh folder removed); SUMO or the controller
+    failing marks the folder failed (SumoError)."""
     session = None
     try:
         session = Session(args + (["--start", "true", "--quit-on-end", "true"] if gui else []),
                           backend="traci" if gui else "libsumo", gui=gui)  # fmt: skip
-        ctrl = attach(session.api, lanes, specs, params=run.params, av_types=run.av_types, backend=session.backend)
-        balance, t_end = _simulate(session, ctrl, duration)
+        ctrl = attach(session.api, *sites, params=run.params, av_types=run.av_types, backend=session.backend)
+        if run.fcd:
+            ctrl.record_trajectories()
+        return (ctrl, *_simulate(session, ctrl, duration))
     except SiteError:  # bad input SUMO's start revealed (a vType it has not loaded): nothing is kept
         if fresh:
             shutil.rmtree(folder.path, ignore_errors=True)
@@ -127,17 +177,6 @@ def run_corridor(run: CorridorRun, out: str | Path, gui: bool = False) -> dict[s
     finally:
         if session is not None:
             session.close()
-    write_events(folder / folder.EVENTS, ctrl.events)
-    result = {"sumocfg": str(run.config.path), "options_changed": {k: list(v) for k, v in changes.items()},
-              "av_lanes": lanes, "sites": [spec_to_dict(spec) for spec in specs], "t_end_s": t_end,
-              "av_lane": clean_row(ctrl.lane_metrics(t_end)), "balance": balance,
-              "per_site": {name: clean_row(m) for name, m in ctrl.site_metrics(t_end).items()},
-              "collisions": count_collisions(folder / folder.COLLISIONS),
-              "delays_by_type": delays_by_type(folder / folder.TRIPINFO), "seed": run.seed,
-              "params": dataclasses.asdict(run.params), "sumo_version": sumo_version(),
-              "sumo_hov_version": __version__}  # fmt: skip
-    folder.finish(result)
-    return result
 
 
 def _end(cfg: SumoConfig) -> float | None:

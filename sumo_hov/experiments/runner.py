@@ -36,7 +36,7 @@ from sumo_hov.scenario.demand import (
 )
 from sumo_hov.scenario.ids import AV_TYPE, MAIN_PREFIX
 from sumo_hov.scenario.network import NET_FILE, NetworkSpec, build_network, merge_site
-from sumo_hov.sumo.outputs import count_collisions, read_trips
+from sumo_hov.sumo.outputs import count_collisions, read_trips, trip_tables
 from sumo_hov.sumo.session import Session, SumoError, sumo_version
 
 ROUTES, CONFIG, TRIPINFO, COLLISIONS = RunFolder.ROUTES, RunFolder.CONFIG, RunFolder.TRIPINFO, RunFolder.COLLISIONS
@@ -86,6 +86,9 @@ def write_sumocfg(folder: Path, options: dict[str, str]) -> Path:
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
 
+
+EMISSIONS_OPTIONS = ("--device.emissions.probability", "1")
+"""SUMO's emissions device (its default model) on every vehicle."""
 
 GUI_OPTIONS = ("--start", "true", "--quit-on-end", "true", "--gui-settings-file")
 """sumo-gui starts at once and quits at the end, with the view of :func:`write_gui_settings`."""
@@ -140,6 +143,7 @@ def run_scenario(
     extra_args: list[str] | None = None,
     fcd: bool = False,
     observer: Callable[[Session], None] | None = None,
+    emissions: bool = False,
 ) -> dict[str, Any]:
     """Run one scenario into folder ``out`` and return its metrics (also in result.json).
 
@@ -155,12 +159,15 @@ def run_scenario(
     try:
         spec, cfg = prepare(scenario, out)
         backend = "traci" if gui else scenario.run.backend
+        extra_args = [*(extra_args or []), *(EMISSIONS_OPTIONS if emissions else ())]
         ctrl = simulate(scenario, spec, cfg, backend, gui=gui, on_step=on_step, extra_args=extra_args, fcd=fcd,
                         observer=observer)  # fmt: skip
         if ctrl.trace is not None:
             sites = [logic.site for logic in ctrl.sites]
             write_trace(out, ctrl.trace, sites, scenario.run.step_length, scenario.model, queue_kinds(ctrl))
         result = collect_metrics(scenario, out, ctrl)
+        if emissions:
+            result.update(trip_tables(out / TRIPINFO, [out / ROUTES]))
     except BaseException as err:
         RunFolder(out).fail(err)
         raise

@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -77,17 +78,62 @@ def sumo_statistics(path: Path) -> dict[str, int]:
     return {"emergency_stops": get("emergencyStops"), "emergency_brakings": get("emergencyBraking")}
 
 
-def delays_by_type(path: Path) -> dict[str, dict[str, float]]:
-    """Trip delays per vType from SUMO's tripinfo: trips, mean and total ``timeLoss`` (the delay of a
-    trip against free flow) and, apart, mean and total ``departDelay`` (the wait to be inserted)."""
-    sums: dict[str, list[float]] = {}
-    for _, elem in ET.iterparse(path, events=("end",)):
-        if elem.tag == "tripinfo":
-            row = sums.setdefault(elem.get("vType", ""), [0, 0.0, 0.0])
-            row[0] += 1
-            row[1] += float(elem.get("timeLoss"))
-            row[2] += float(elem.get("departDelay"))
-        elem.clear()
-    return {vtype: {"trips": n, "mean_time_loss_s": loss / n, "total_time_loss_s": loss,
-                    "mean_depart_delay_s": wait / n, "total_depart_delay_s": wait}
-            for vtype, (n, loss, wait) in sorted(sums.items())}  # fmt: skip
+EMISSIONS = {"CO2_abs": ("co2_kg", 1e-6), "fuel_abs": ("fuel_kg", 1e-6), "electricity_abs": ("electricity_kwh", 1e-3)}
+"""SUMO's emissions device in tripinfo (mg, mg and Wh since SUMO 1.14) -> our keys and factors."""
+SUMS = ("trips", "total_time_loss_s", "total_depart_delay_s", *(key for key, _ in EMISSIONS.values()))
+
+
+def _trip_sums(path: Path, group: Callable[[str], str]) -> dict[str, dict[str, float]]:
+    """Per group of vTypes: trips, summed ``timeLoss`` and ``departDelay`` and, where the emissions
+    device ran, the summed CO2, fuel and electricity (NaN where it did not)."""
+    sums: dict[str, dict[str, float]] = {}
+    row: dict[str, float] = {}
+    for event, elem in ET.iterparse(path, events=("start", "end")):
+        if event == "start" and elem.tag == "tripinfo":
+            row = sums.setdefault(group(elem.get("vType", "")), dict.fromkeys(SUMS, 0.0))
+            row["trips"] += 1
+            row["total_time_loss_s"] += float(elem.get("timeLoss"))
+            row["total_depart_delay_s"] += float(elem.get("departDelay"))
+        elif event == "end" and elem.tag == "emissions" and "CO2_abs" in elem.attrib:
+            for attr, (key, factor) in EMISSIONS.items():
+                row[key] += float(elem.get(attr, "nan")) * factor
+            row["emitted"] = row.get("emitted", 0) + 1
+        elif event == "end" and elem.tag == "tripinfo":
+            elem.clear()
+    return sums
+
+
+def delays_by_type(path: Path, classes: dict[str, str] | None = None) -> dict[str, dict[str, float]]:
+    """Trip delays per vType from SUMO's tripinfo (per vClass with ``classes``, vType -> vClass):
+    trips, mean and total ``timeLoss`` (the delay of a trip against free flow) and, apart, mean and
+    total ``departDelay`` (the wait to be inserted); with SUMO's emissions device (its default
+    model), the totals of CO2 [kg], fuel [kg] and electricity [kWh] over those trips."""
+    group = (lambda vtype: classes.get(vtype, "passenger")) if classes is not None else (lambda vtype: vtype)
+    table = {}
+    for name, row in sorted(_trip_sums(path, group).items()):
+        n = int(row["trips"])
+        out = {"trips": n, "mean_time_loss_s": row["total_time_loss_s"] / n,
+               "total_time_loss_s": row["total_time_loss_s"], "mean_depart_delay_s": row["total_depart_delay_s"] / n,
+               "total_depart_delay_s": row["total_depart_delay_s"]}  # fmt: skip
+        if row.get("emitted") == n:
+            out.update({key: row[key] for key, _ in EMISSIONS.values()})
+        table[name] = out
+    return table
+
+
+def vtype_classes(paths: Iterable[Path]) -> dict[str, str]:
+    """vType -> vClass of every ``<vType>`` in the route and additional files ``paths`` (SUMO's
+    default vClass ``passenger`` where a vType names none)."""
+    classes = {"DEFAULT_VEHTYPE": "passenger"}
+    for path in paths:
+        for _, elem in ET.iterparse(path, events=("end",)):
+            if elem.tag == "vType":
+                classes[elem.get("id", "")] = elem.get("vClass", "passenger")
+    return classes
+
+
+def trip_tables(tripinfo: Path, demand_files: list[Path]) -> dict[str, dict]:
+    """``delays_by_type`` and ``delays_by_class`` of a run (the vClasses from the vTypes in the
+    route and additional files ``demand_files``)."""
+    return {"delays_by_type": delays_by_type(tripinfo),
+            "delays_by_class": delays_by_type(tripinfo, vtype_classes(demand_files))}  # fmt: skip

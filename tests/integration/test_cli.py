@@ -58,7 +58,7 @@ def test_run_json_prints_one_object_with_the_required_keys(tmp_path):
             "sumo_hov.cli.app",
             "run",
             "--duration",
-            "60",
+            "120",
             "--seed",
             "3",
             "--set",
@@ -72,11 +72,25 @@ def test_run_json_prints_one_object_with_the_required_keys(tmp_path):
         check=True,
     )
     result = json.loads(proc.stdout)
-    assert result["seed"] == 3 and result["t_max_s"] == 60.0
+    assert result["seed"] == 3 and result["t_max_s"] == 120.0
     assert result["params"]["model"]["t_v"] == 2.0
     for key in REQUIRED_KEYS:
         assert key in result
     assert "simulating" not in proc.stderr  # no progress bar with --json
+    # SUMO's emissions device (its default model) on by default: CO2, fuel per vType and vClass
+    assert result["delays_by_class"]["custom1"]["co2_kg"] > 0 and result["delays_by_type"]["av"]["fuel_kg"] > 0
+
+
+@pytest.mark.sumo
+def test_run_no_emissions_runs_without_the_emissions_device_and_moves_nothing_else(tmp_path):
+    def run(*extra):
+        assert main(["run", "--duration", "120", "--json", "--out", str(tmp_path / str(len(extra))), *extra]) == 0
+        return json.loads((tmp_path / str(len(extra)) / "result.json").read_text())
+
+    with_device, without = run(), run("--no-emissions")
+    assert "delays_by_type" not in without and "co2_kg" in with_device["delays_by_type"]["av"]
+    for key in ("t_ave_s", "a_tot", "d_tot", "merges", "min_gap_m", "mean_wait_s"):
+        assert with_device[key] == without[key]  # the device only measures
 
 
 @pytest.mark.sumo

@@ -104,7 +104,8 @@ def test_corridor_runs_a_sumocfg_it_did_not_write_end_to_end(motorway_cfg, tmp_p
     from sumo_hov.cli import main
 
     out = tmp_path / "run"
-    assert main(["corridor", str(motorway_cfg), *CORRIDOR, "--duration", "200", "--out", str(out), "--json"]) == 0
+    assert main(["corridor", str(motorway_cfg), *CORRIDOR, "--duration", "200", "--out", str(out), "--json",
+                 "--fcd"]) == 0  # fmt: skip
     result = json.loads(capsys.readouterr().out)
     assert json.loads((out / "result.json").read_text()) == result and (out / "events.csv").is_file()
     assert result["collisions"] == 0 and result["av_lane"]["negative_gaps"] == 0
@@ -113,6 +114,30 @@ def test_corridor_runs_a_sumocfg_it_did_not_write_end_to_end(motorway_cfg, tmp_p
     assert set(result["per_site"]) == {"on0#0", "on1#0"} and result["av_lane"]["merges"] > 0
     assert result["options_changed"]["step-method.ballistic"] == [None, "true"]
     assert {"cav", "car"} <= set(result["delays_by_type"])  # trips that ended: no ramp vehicle yet in 200 s
+    by_class, by_type = result["delays_by_class"], result["delays_by_type"]
+    assert set(by_class) == {"custom1", "passenger"}  # the AVs' class and the general traffic's
+    assert by_class["passenger"]["trips"] == by_type["car"]["trips"]
+    assert sum(row["trips"] for row in by_class.values()) == sum(row["trips"] for row in by_type.values())
+    assert all(row["co2_kg"] > 0 and row["fuel_kg"] > 0 for row in by_class.values())  # SUMO's emissions device
+    assert result["options_changed"]["device.emissions.probability"] == [None, "1"]
+    assert main(["show", str(out), "--out", str(tmp_path / "pictures")]) == 0  # --fcd: the run folder shows
+    assert list((tmp_path / "pictures").glob("*.png"))
+
+
+def test_corridor_reads_its_outputs_where_the_configuration_sets_an_output_prefix(motorway_cfg, tmp_path):
+    from sumo_hov.experiments.corridor import CorridorRun, read_sumocfg, run_corridor
+    from sumo_hov.model.params import ModelParams
+
+    prefix = '<output><output-prefix value="x_"/></output></configuration>'
+    text = motorway_cfg.read_text().replace("</configuration>", prefix)
+    cfg = motorway_cfg.parent / "prefixed.sumocfg"
+    cfg.write_text(text)
+    lanes = mw.av_lanes(mw.MotorwaySpec())
+    run = CorridorRun(read_sumocfg(cfg), lambda net: lanes, (mw.AV_TYPE,), (mw.RAMP_TYPE,), duration=150.0,
+                      params=ModelParams(v_max=mw.MOTORWAY_SPEED), emissions=False)  # fmt: skip
+    result = run_corridor(run, tmp_path / "run")
+    assert result["options_changed"]["output-prefix"] == ["x_", ""] and result["delays_by_type"]
+    assert "co2_kg" not in result["delays_by_type"]["car"]  # without the emissions device
 
 
 @pytest.mark.parametrize("case, message", [("missing", "cannot read"), ("malformed", "not a SUMO configuration"),
