@@ -39,7 +39,12 @@ class Metric:
     """Label in the comparison (default: the short label)."""
     result: bool = True
     """A key of a run's result (the README's table); False: a metric of the comparison only."""
+    corridor: bool = False
+    """A column of a corridor sweep's results only (sumo_hov.experiments.corridor_sweep)."""
 
+
+CORRIDOR_ONLY = {"cli": False, "sweep": False, "result": False, "corridor": True}
+"""The flags of a column of a corridor sweep's rows only."""
 
 COMPARED_ONLY = {"cli": False, "sweep": False, "compare": True, "result": False}
 """The flags of a metric of the comparison's runs only (docs/BASELINES.md defines each)."""
@@ -100,6 +105,20 @@ METRICS: tuple[Metric, ...] = (
            "collisions, negative gaps, speeds outside [0, v_max], merges outside 0 < x < L or inside a platoon",
            sweep=False),
     Metric("wall_time_s", "wall time", "s", ".1f", "wall time of the run", sweep=False),
+    Metric("emergency_steps", "emergency-braking steps", "", "d",
+           "AV-lane vehicle steps braked by the emergency layer (decision 26)", **CORRIDOR_ONLY),
+    Metric("late_merges", "late merges", "", "d", "merges from a stop at the end of the merge region (decision 25)",
+           **CORRIDOR_ONLY),
+    Metric("total_time_loss_s", "total timeLoss of every trip", "veh s", ".1f",
+           "SUMO's timeLoss summed over every completed trip, every class", **CORRIDOR_ONLY),
+    Metric("total_depart_delay_s", "total departDelay of every trip", "veh s", ".1f",
+           "SUMO's departDelay summed over every completed trip (the wait to be inserted)", **CORRIDOR_ONLY),
+    Metric("co2_kg", "CO2 of every trip", "kg", ".1f", "SUMO's emissions device (default model), completed trips",
+           **CORRIDOR_ONLY),
+    Metric("fuel_kg", "fuel of every trip", "kg", ".1f", "SUMO's emissions device (default model), completed trips",
+           **CORRIDOR_ONLY),
+    *(Metric(f"{count}_vehicles", f"vehicles {count.replace('_', ' ')}", "", "d", f"vehicle balance: {count}",
+             **CORRIDOR_ONLY) for count in ("inserted", "arrived", "running", "removed", "not_inserted")),
 )  # fmt: skip
 
 BY_KEY = {m.key: m for m in METRICS}
@@ -108,7 +127,8 @@ PARAM_LABELS = {"t_v": "$T_v$ [s]", "v_max": "$v_{max}$ [m/s]"}
 
 
 def keys(where: str) -> tuple[str, ...]:
-    """Keys of the metrics shown ``where``: "cli", "sweep", "report", "required", "compare" or "result"."""
+    """Keys of the metrics shown ``where``: "cli", "sweep", "report", "required", "compare", "result" or
+    "corridor"."""
     return tuple(m.key for m in METRICS if getattr(m, where))
 
 

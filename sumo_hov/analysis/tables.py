@@ -20,6 +20,8 @@ RESULTS = "results.parquet"
 SUMMARY = "summary.parquet"
 METRICS = keys("sweep")
 """Metrics kept as columns of the results table."""
+CORRIDOR_METRICS = keys("corridor")
+"""Further columns of a corridor sweep's results (sumo_hov.experiments.corridor_sweep)."""
 
 
 def write_row(out: Path, row: dict[str, Any]) -> None:
@@ -74,7 +76,7 @@ def summarise(results: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
         values = values if isinstance(values, tuple) else (values,)
         row = dict(zip(keys, values, strict=True))
         row["n"] = len(group)
-        for metric in (m for m in METRICS if m in group):
+        for metric in (m for m in (*METRICS, *CORRIDOR_METRICS) if m in group):
             col = pd.to_numeric(group[metric], errors="coerce").dropna()
             n = len(col)
             mean = float(col.mean()) if n else math.nan

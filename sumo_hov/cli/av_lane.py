@@ -71,13 +71,6 @@ def _listed(values: list[str]) -> list[str]:
 
 def av_lanes_of(args: argparse.Namespace, net) -> list[str]:
     """The AV lane's lanes the options give, on the sumolib network ``net``."""
-    from sumo_hov.scenario.ids import AV_CLASS
-    from sumo_hov.sumo.av_lane import av_lane_of_class, trace_av_lane
+    from sumo_hov.experiments.corridor import av_lane_finder
 
-    if args.av_lanes:
-        return _listed(args.av_lanes)
-    if args.av_lane_from:
-        return trace_av_lane(net, args.av_lane_from, args.av_class or AV_CLASS)
-    if args.av_class:
-        return av_lane_of_class(net, args.av_class)
-    raise ConfigError("give the AV lane: --av-lanes LANE ..., --av-lane-from LANE or --av-class CLASS")
+    return av_lane_finder(_listed(args.av_lanes or []), args.av_lane_from or "", args.av_class or "")(net)

@@ -27,6 +27,7 @@ start the same child process on the workers.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -35,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from sumo_hov.analysis.tables import (
+    CORRIDOR_METRICS,
     METRICS,
     PLAN,
     RESULTS,
@@ -46,6 +48,7 @@ from sumo_hov.analysis.tables import (
     write_row,
     write_tables,
 )
+from sumo_hov.experiments.corridor_sweep import row_params
 from sumo_hov.experiments.execute import check_dask_address, claimed, executor_for, expected_run_s, recorded, run_rows
 from sumo_hov.experiments.executors import failed_row, run_in_subprocess
 from sumo_hov.experiments.sweep import SWEEP_KEYS, VARIANT, RunSpec, Sweep, derive_seeds, load_sweep, run_id
@@ -63,23 +66,25 @@ BULKY = ("tripinfo.xml", "hov.rou.xml", "collisions.xml")
 
 
 def make_row(spec: dict[str, Any], result: dict[str, Any]) -> dict[str, Any]:
+    """A finished run's row: its values, its metrics (a corridor's also its own columns)."""
     row = dict(spec["row"])
     row.update({k: result.get(k) for k in METRICS})
+    if "corridor" in spec:
+        row.update({k: result.get(k) for k in CORRIDOR_METRICS})
     row.update(status="done", error="", wall_time_s=result.get("wall_time_s"), backend=result.get("backend"))
     return row
 
 
 def _spec(run: RunSpec, out: Path, keep_files: bool) -> dict[str, Any]:
-    params = {name: value for name, value in flat_params(run.scenario).items()}
+    params = flat_params(run.scenario) if run.corridor is None else row_params(run.scenario)
     row = {"run_id": run.run_id, "point": run.point, "seed_index": run.seed_index, "seed": run.seed, **params}
     if run.variant:
         row[VARIANT] = run.variant
-    return {
-        "scenario": run.scenario.to_dict(),
-        "out": str(out / "runs" / run.run_id),
-        "keep_files": keep_files,
-        "row": row,
-    }
+    spec = {"scenario": run.scenario.to_dict(), "out": str(out / "runs" / run.run_id), "keep_files": keep_files,
+            "row": row}  # fmt: skip
+    if run.corridor is not None:
+        spec["corridor"] = dataclasses.asdict(run.corridor)
+    return spec
 
 
 def flat_params(scenario: Scenario) -> dict[str, Any]:

@@ -29,6 +29,8 @@ from sumo_hov.experiments.runner import EMISSIONS_OPTIONS, advance
 from sumo_hov.files import RunFolder
 from sumo_hov.model.params import ConfigError, ModelParams
 from sumo_hov.plugin import attach, find_sites
+from sumo_hov.scenario.ids import AV_CLASS
+from sumo_hov.sumo.av_lane import av_lane_of_class, trace_av_lane
 from sumo_hov.sumo.discovery import load_net, spec_to_dict
 from sumo_hov.sumo.outputs import count_collisions, trip_tables
 from sumo_hov.sumo.session import Session, SumoError, sumo_version
@@ -126,7 +128,7 @@ class CorridorRun:
 
 def run_corridor(run: CorridorRun, out: str | Path, gui: bool = False) -> dict[str, Any]:
     """Run ``run`` into the folder ``out``; its result (also in ``result.json``, written last)."""
-    duration = run.duration or _end(run.config)
+    duration = run.duration or end_time(run.config)
     if duration is None:
         raise ConfigError(f"{run.config.path}: sets no end time: give --duration")
     lanes, specs = run.sites()  # bad input fails before anything is written
@@ -179,7 +181,24 @@ def _run_session(run: CorridorRun, sites, args: list[str], duration: float, gui:
             session.close()
 
 
-def _end(cfg: SumoConfig) -> float | None:
+def av_lane_finder(lanes: list[str] | tuple[str, ...] = (), start: str = "", av_class: str = ""):
+    """The AV lane from what a researcher knows, as a function of the sumolib network: its lanes
+    as listed, traced downstream from ``start`` keeping to ``av_class`` (default custom1), or the
+    chain of lanes only ``av_class`` may use."""
+    if not (lanes or start or av_class):
+        raise ConfigError("give the AV lane: --av-lanes LANE ..., --av-lane-from LANE or --av-class CLASS")
+
+    def find(net) -> list[str]:
+        if lanes:
+            return list(lanes)
+        if start:
+            return trace_av_lane(net, start, av_class or AV_CLASS)
+        return av_lane_of_class(net, av_class)
+
+    return find
+
+
+def end_time(cfg: SumoConfig) -> float | None:
     """The configuration's own end time [s], if it sets one."""
     try:
         return float(cfg.options["end"]) if "end" in cfg.options else None

@@ -15,10 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from sumo_hov.experiments.corridor_sweep import CorridorBase, carrier, check_grid, corridor_base, corridor_run_id
 from sumo_hov.model.params import ConfigError
 from sumo_hov.scenario.config import Scenario, flatten, load_scenario, resolve_key
 
-SWEEP_KEYS = {"figure", "base", "seeds", "base_seed", "set", "grid", "variants", "quick", "timeout_s"}
+SWEEP_KEYS = {"figure", "base", "corridor", "seeds", "base_seed", "set", "grid", "variants", "quick", "timeout_s"}
 VARIANT = "variant"
 """Column naming a run's variant in sweeps with a [variants] table."""
 
@@ -40,6 +41,9 @@ class Sweep:
     source: str = ""
     variants: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Named sets of overrides, each crossed with the grid; empty: one unnamed variant."""
+    corridor: CorridorBase | None = None
+    """A researcher's own corridor instead of a generated scenario (``base`` then carries only
+    the model values, the seed and the duration: :mod:`sumo_hov.experiments.corridor_sweep`)."""
 
     def points(self) -> list[dict[str, Any]]:
         """Every combination of grid values, in file order."""
@@ -77,7 +81,10 @@ class Sweep:
         for p_index, (variant, point) in enumerate(self.labelled_points()):
             for s_index, seed in enumerate(self.seed_list()):
                 scenario = base.with_values({**point, "run.seed": seed})
-                out.append(RunSpec(run_id(scenario), p_index, s_index, seed, point, scenario, variant))
+                rid = (
+                    run_id(scenario) if self.corridor is None else corridor_run_id(self.corridor, scenario.model, seed)
+                )
+                out.append(RunSpec(rid, p_index, s_index, seed, point, scenario, variant, self.corridor))
         return out
 
 
@@ -90,6 +97,7 @@ class RunSpec:
     values: dict[str, Any]
     scenario: Scenario
     variant: str = ""
+    corridor: CorridorBase | None = None
 
 
 def derive_seeds(base_seed: int, n: int) -> list[int]:
@@ -175,7 +183,12 @@ def load_sweep(path: str | Path) -> Sweep:
         raise ConfigError(
             f"{path}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(SWEEP_KEYS))})"
         )
-    base = _base(data.get("base", "default"), path)
+    corridor = None
+    if "corridor" in data:
+        if "base" in data:
+            raise ConfigError(f"{path}: base and corridor: a sweep runs a scenario or a corridor, not both")
+        corridor = corridor_base(data["corridor"], path)
+    base = _base(data.get("base", "default"), path) if corridor is None else carrier(corridor)
     seeds, base_seed, timeout = _counts(data, path)
     fixed, quick = (_table(data, name, path) for name in ("set", "quick"))
     grid = data.get("grid")
@@ -187,8 +200,11 @@ def load_sweep(path: str | Path) -> Sweep:
     _check_no_seed(
         path, {"set": fixed, "quick": quick, "grid": grid, **{f"variants.{n}": v for n, v in variants.items()}}
     )
+    if corridor is not None:
+        check_grid(grid, fixed, str(path))
     figure = str(data.get("figure", ""))
-    sweep = Sweep(path.stem, base, grid, seeds, base_seed, figure, fixed, quick, float(timeout), source, variants)
+    sweep = Sweep(path.stem, base, grid, seeds, base_seed, figure, fixed, quick, float(timeout), source, variants,
+                  corridor)  # fmt: skip
     try:
         runs = sweep.runs()  # validates every combination
         _check_distinct(runs)

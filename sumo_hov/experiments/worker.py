@@ -25,6 +25,7 @@ from typing import Any
 
 from sumo_hov.experiments.batch import BULKY, make_row
 from sumo_hov.experiments.compare import run_case
+from sumo_hov.experiments.corridor_sweep import run_corridor_spec
 from sumo_hov.experiments.executors import PARENT_ENV, failed_row, is_worker, run_lock_path
 from sumo_hov.experiments.runner import drop_files, run_scenario
 from sumo_hov.files import write_text_atomic
@@ -127,7 +128,10 @@ def main(spec_path: str, row_path: str) -> None:
 def sweep_run(spec: dict[str, Any]) -> dict[str, Any]:
     """One run of a sweep: its row; its bulky files deleted unless the sweep keeps them."""
     out = Path(spec["out"])
-    row = make_row(spec, run_scenario(scenario_from_mapping(spec["scenario"]), out))
+    if "corridor" in spec:  # a sweep over a researcher's own corridor
+        row = make_row(spec, run_corridor_spec(spec))
+    else:
+        row = make_row(spec, run_scenario(scenario_from_mapping(spec["scenario"]), out))
     if not spec.get("keep_files"):
         drop_files(out, BULKY)
     return row
