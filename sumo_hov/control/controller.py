@@ -40,7 +40,7 @@ from sumo_hov.control.lineup import LineUp
 from sumo_hov.control.policing import ControlError, Policing
 from sumo_hov.control.ports import SessionPort
 from sumo_hov.control.ramp_demand import RampDemand
-from sumo_hov.control.records import Phase, StepTiming, VehicleState
+from sumo_hov.control.records import Phase, Role, StepTiming, VehicleState
 from sumo_hov.control.results import ResultMethods
 from sumo_hov.control.site_logic import SiteLogic
 from sumo_hov.control.trace import Trace, window_of
@@ -124,6 +124,13 @@ class HovController(ResultMethods):
         for logic in self.sites:
             logic.trace = self.trace
         return self.trace
+
+    def roles(self) -> dict[str, Role]:
+        """Each vehicle the controller has now and its role (read-only; sumo-gui's colours)."""
+        out = dict.fromkeys(self.lineup.ids, Role.AV)
+        for site in self.sites:
+            out.update(site.roles())
+        return out
 
     def step_listener(self):
         """A ``traci.StepListener`` (also accepted by libsumo) that calls :meth:`step`."""

@@ -26,6 +26,21 @@ class Phase(StrEnum):
     """Reached L unmerged: stopping, or standing, at L until it can merge (decision 25)."""
 
 
+class Role(StrEnum):
+    """What a vehicle is to the controller now (:meth:`HovController.roles`; sumo-gui's colours)."""
+
+    AV = "av"
+    """An AV on the AV lane, driven by the ACC law."""
+    QUEUED = "queued"
+    """A ramp vehicle not yet released: at x_g, or on its way there (a user's demand)."""
+    M = "m"
+    """The ramp vehicle a site released: approaching, in the merge region, merging."""
+    A = "a"
+    """The AV ahead of m's merge point (the release pair's, then m's neighbour in the region)."""
+    B = "b"
+    """The AV behind m's merge point."""
+
+
 @dataclass(slots=True)
 class VehicleState:
     """The controller's state of one vehicle (an AV on the AV lane, or a ramp vehicle)."""
@@ -83,6 +98,10 @@ class Attempt:
     """The region rule that decided ``m_demand`` (``RegionDecision.rule``)."""
     late_at: float | None = None
     """Time it reached L unmerged (decision 25) [s]."""
+    a: str | None = None
+    """The AV ahead of m's merge point the rules last used (None: none, or the open lane's)."""
+    b: str | None = None
+    """The AV behind it."""
 
 
 @dataclass

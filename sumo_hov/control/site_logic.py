@@ -16,7 +16,7 @@ from sumo_hov.control.appendix_a import AppendixAWatch
 from sumo_hov.control.commands import ChangeLane, Command, Remove, Resume, SetSpeed, TakeControl
 from sumo_hov.control.geometry import MergeSite, SiteError
 from sumo_hov.control.queue import RampQueue
-from sumo_hov.control.records import Attempt, Phase, SiteStats, StepTiming, VehicleState, event
+from sumo_hov.control.records import Attempt, Phase, Role, SiteStats, StepTiming, VehicleState, event
 from sumo_hov.control.release import ReleaseScan
 from sumo_hov.model.acc import vehicle_step
 from sumo_hov.model.approach import approach_demand, approach_step
@@ -181,7 +181,7 @@ class SiteLogic:
         if pair is None:
             return
         b_id, a_id = pair
-        att.phase, att.release_at = Phase.APPROACH, t
+        att.phase, att.release_at, att.a, att.b = Phase.APPROACH, t, a_id, b_id
         self.stats.releases += 1
         self.stats.waits.append(t - att.head_at)
         self.stats.queue_times.append(t - att.queued_at)
@@ -202,6 +202,7 @@ class SiteLogic:
             self._fail(t, att, x_m, v_m, out)
             return
         j, a_id, b_id, x_a, v_a, x_b, v_b = self._neighbours(view, x_m)
+        att.a, att.b = a_id, b_id
         d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._ramp[att.vid].a, site.merge_length, p)
         att.m_demand, att.rule = d.m_demand, d.rule
         if d.b_demand is not None and b_id is not None:
@@ -249,7 +250,7 @@ class SiteLogic:
             att.phase, att.late_at = Phase.LATE, t
             self.stats.late_merges += 1
             self._emit(t, "late", att.vid, x_m, v_m)
-        j, _, _, x_a, v_a, x_b, v_b = self._neighbours(view, x_m)
+        j, att.a, att.b, x_a, v_a, x_b, v_b = self._neighbours(view, x_m)
         d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._ramp[att.vid].a, self.site.merge_length, self.p)
         att.m_demand, att.rule = (d.m_demand, d.rule) if d.merge else (-self.p.d_max, "late")
         if d.merge and self.m_lane in self.site.accel_lanes:
@@ -297,6 +298,19 @@ class SiteLogic:
     @property
     def episodes(self):
         return self.appendix_a.episodes
+
+    def roles(self) -> dict[str, Role]:
+        """This site's ramp vehicles not yet released, its m and m's a and b (read-only)."""
+        out = dict.fromkeys(self.queue.waiting_ids(), Role.QUEUED)  # a user's demand: on the way to x_g or there
+        for att in (self.next_attempt, self.attempt):
+            if att is None:
+                continue
+            if att.phase is Phase.PLACED or att.phase is _WAITING:
+                out[att.vid] = Role.QUEUED
+                continue
+            out.update({vid: role for vid, role in ((att.a, Role.A), (att.b, Role.B)) if vid is not None})
+            out[att.vid] = Role.M
+        return out
 
     # --- commands ------------------------------------------------------------------------
     def command(self) -> SetSpeed | None:

@@ -8,12 +8,13 @@ region rule, Appendix A's trigger and release, a failed merge, the refill.
 from __future__ import annotations
 
 from bisect import bisect_left
+from dataclasses import replace
 
 import pytest
 
 from sumo_hov.control.commands import AddVehicle, ChangeLane, Remove, SetSpeed
 from sumo_hov.control.geometry import MergeSite
-from sumo_hov.control.records import Phase, StepTiming
+from sumo_hov.control.records import Phase, Role, StepTiming
 from sumo_hov.control.site_logic import SiteLogic
 from sumo_hov.model.gate import min_merge_spacing
 from sumo_hov.model.params import ModelParams
@@ -288,3 +289,41 @@ def test_with_late_merges_m_can_always_stop_at_l_even_on_a_ramp_without_limits()
     limits, _ = _speed_limits(SITE, P, late=True)
     assert limits.envelope(SITE.merge_length - 20.0, P.v_max) == pytest.approx(math.sqrt(2 * P.d_max * 20.0))
     assert limits.envelope(SITE.merge_length, P.v_max) == 0.0
+
+
+# --- roles (what sumo-gui colours) --------------------------------------------------------
+def test_a_head_placed_or_waiting_at_x_g_is_queued():
+    logic, reader, _ = make_logic()
+    logic.decide(0.1, FakeView([]), {})
+    assert logic.attempt.phase is Phase.PLACED and logic.roles() == {"ramp.0": Role.QUEUED}
+    logic.head_departed("ramp.0", 0.2)
+    assert logic.roles() == {"ramp.0": Role.QUEUED}
+
+
+def test_a_released_m_has_the_releasing_pair_as_its_a_and_b():
+    logic, reader, _ = make_logic()
+    waiting_head(logic, reader)
+    logic.decide(1.0, releasing_pair(), {})
+    assert logic.roles() == {"ramp.0": Role.M, "a": Role.A, "b": Role.B}
+
+
+def test_in_the_region_a_and_b_are_ms_neighbours_and_the_next_head_at_the_gate_is_queued():
+    view = FakeView([("c", -200.0, 38.0), ("b", -60.0, 38.0), ("a", 120.0, 38.0), ("d", 300.0, 38.0)])
+    logic, _, _, _ = released_in_region(10.0, 29.4, view)
+    assert logic.attempt.phase is Phase.MERGING and logic.next_attempt.vid == "ramp.1"
+    assert logic.roles() == {"ramp.1": Role.QUEUED, "ramp.0": Role.M, "a": Role.A, "b": Role.B}
+
+
+def test_on_an_empty_av_lane_m_has_no_a_or_b():
+    logic, reader, _ = make_logic()
+    waiting_head(logic, reader)
+    logic.decide(1.0, FakeView([]), {})
+    assert logic.attempt.phase is Phase.APPROACH and logic.roles() == {"ramp.0": Role.M}
+
+
+def test_the_ramp_vehicles_of_a_users_demand_on_their_way_to_x_g_are_queued():
+    reader = FakeReader()
+    logic = SiteLogic(replace(SITE, queue="demand"), P, StepTiming.of(0.1, 0.1, P.tau), reader, {}, [])
+    logic.register_ramp_vehicle("r1", 0.0)
+    logic.register_ramp_vehicle("r2", 1.0)
+    assert logic.roles() == {"r1": Role.QUEUED, "r2": Role.QUEUED}
