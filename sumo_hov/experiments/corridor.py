@@ -189,6 +189,7 @@ def _end(cfg: SumoConfig) -> float | None:
 
 def _simulate(session: Session, ctrl, duration: float) -> tuple[dict[str, int], float]:
     """Step to ``duration`` (or until SUMO has no vehicle left to run); the vehicle balance."""
+    session.show_merge(ctrl)  # sumo-gui only: the first site's merge region in view, vehicles coloured by role
     api = session.api
     sim, balance = api.simulation, dict.fromkeys(("loaded", "inserted", "arrived", "teleports"), 0)
     while sim.getTime() < duration and sim.getMinExpectedNumber() > 0:

@@ -36,6 +36,7 @@ from sumo_hov.scenario.demand import (
 )
 from sumo_hov.scenario.ids import AV_TYPE, MAIN_PREFIX
 from sumo_hov.scenario.network import NET_FILE, NetworkSpec, build_network, merge_site
+from sumo_hov.sumo.gui import net_viewport
 from sumo_hov.sumo.outputs import count_collisions, read_trips, trip_tables
 from sumo_hov.sumo.session import Session, SumoError, sumo_version
 
@@ -95,14 +96,14 @@ GUI_OPTIONS = ("--start", "true", "--quit-on-end", "true", "--gui-settings-file"
 
 
 def write_gui_settings(spec: NetworkSpec, folder: Path) -> Path:
-    """sumo-gui settings: a view on the merge region and a delay that lets a person follow it."""
-    g = spec.geometry
+    """sumo-gui settings: a view on the merge region (from x_g to L, :func:`sumo_hov.sumo.gui.merge_box`
+    on the built network) and a delay that lets a person follow it."""
+    zoom, x, y = net_viewport(folder / NET_FILE, merge_site(spec))
     path = folder / "hov.gui.xml"
     path.write_text(
         "<viewsettings>\n"
         '    <scheme name="real world"/>\n'
-        f'    <viewport zoom="{100.0 * spec.mainline_length() / (g.merge_length - g.hold_x + 200.0):.0f}" '
-        f'x="{g.merge_length / 2 + g.hold_x / 2:.1f}" y="0"/>\n'
+        f'    <viewport zoom="{zoom:.0f}" x="{x:.1f}" y="{y:.1f}"/>\n'
         '    <delay value="40"/>\n'
         "</viewsettings>\n",
         encoding="utf-8",
@@ -210,6 +211,7 @@ def simulate(
         args += fcd_options(cfg.parent, [site])
     with Session(args, backend=backend, gui=gui) as session:
         ctrl = controller(scenario, session, site, skip_settled)
+        session.show_merge(ctrl)  # sumo-gui only: the view on the merge region, vehicles coloured by role
         if fcd:
             ctrl.record_trajectories()
         phases = [ctrl.step]

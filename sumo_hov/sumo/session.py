@@ -55,7 +55,7 @@ class Session:
     def __init__(self, args: list[str], backend: str = "libsumo", gui: bool = False):
         if gui and backend != "traci":
             raise SumoError("start: sumo-gui needs the traci backend")
-        self.backend = backend
+        self.backend, self.gui = backend, gui
         tc = _constants()
         self._tc = tc
         module = _backend_module(backend)
@@ -80,7 +80,7 @@ class Session:
         self = cls.__new__(cls)
         if backend is None:
             backend = "libsumo" if getattr(api, "__name__", "") == "libsumo" else "traci"
-        self.backend = backend
+        self.backend, self.gui = backend, False
         self._tc = _constants()
         self._api = api
         self._open = False
@@ -378,6 +378,13 @@ class Session:
                 return True
 
         return _Listener()
+
+    def show_merge(self, ctrl) -> None:
+        """In sumo-gui: :func:`sumo_hov.sumo.gui.show_merge` for the controller ``ctrl``; else nothing."""
+        if self.gui:
+            from sumo_hov.sumo.gui import show_merge
+
+            show_merge(self, ctrl)
 
     def __enter__(self) -> Session:
         return self
