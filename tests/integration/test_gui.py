@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from sumo_hov.cli import main
 from sumo_hov.control.records import Role
 from sumo_hov.model.params import ModelParams
 from sumo_hov.scenario import motorway as mw
@@ -75,6 +76,7 @@ def colours(png: Path) -> dict[tuple[int, int, int], int]:
     return counts
 
 
+@pytest.mark.filterwarnings("ignore::sumo_hov.plugin.SiteWarning")  # the 70 km/h ramp's limit binds
 @pytest.mark.skipif(shutil.which("Xvfb") is None, reason="Xvfb is not on PATH (apt-get install xvfb): no display")
 def test_corridor_gui_shows_the_merge_region_with_every_role_in_its_colour(display, tmp_path):
     cfg = gui_corridor(tmp_path)
@@ -95,3 +97,8 @@ def test_corridor_gui_shows_the_merge_region_with_every_role_in_its_colour(displ
     # tens of pixels: a view of the whole 5 km corridor would show them as specks)
     missing = {role.value: seen.get(COLOURS[role][:3], 0) for role in Role if seen.get(COLOURS[role][:3], 0) < 20}
     assert not missing, f"roles too rare or absent in the snapshots (pixels): {missing}"
+    # and sumo-gui changed nothing the controller did: the same events as without --gui (libsumo)
+    plain = [arg if arg != str(cfg) else str(cfg.with_name(mw.CONFIG_FILE)) for arg in args if arg != "--gui"]
+    plain[-1] = str(tmp_path / "plain")
+    assert main(plain) == 0
+    assert (tmp_path / "run" / "events.csv").read_text() == (tmp_path / "plain" / "events.csv").read_text()
