@@ -84,6 +84,9 @@ METRICS: tuple[Metric, ...] = (
     Metric("completed_trips", "completed mainline trips", "", "d", "mainline trips t_ave averages over", cli=False),
     Metric("collisions", "collisions (SUMO)", "", "d", "collisions in SUMO's collision output (physical overlaps)",
            short="collisions", report=True, required=True, compare=True),
+    Metric("first_collision_s", "time of the first collision", "s", ".1f",
+           "time of the first collision in SUMO's output (empty: none); after it vehicles overlap, so counts and "
+           "t_ave of such a run measure how broken it is: report runs with a collision and this time", cli=False),
     Metric("emergency_brakings", "SUMO emergency brakings", "", "d",
            "SUMO's statistic output, `<safety emergencyBraking>`: braking harder than decel by SUMO's own models",
            short="SUMO emergency brakings", **COMPARED_ONLY),

@@ -175,3 +175,25 @@ class PerceivedView:
         noisy positions need not be sorted, and bisecting on them would make a and b depend
         on vehicles far away)."""
         return self._truth.first_at_or_after(x, s0)
+
+
+class CommandLine:
+    """The commands m sends to b over V2V: Eq. (13)'s and Eq. (16)'s demands and Appendix A's
+    braking. What m decided at step n reaches b at step n + ``lag`` (the channel's delay; a
+    command is not lost). Until the first one arrives, b has none."""
+
+    __slots__ = ("lag", "_sent", "overrides", "braking")
+
+    def __init__(self, lag: int):
+        self.lag = lag
+        self._sent: deque = deque()
+        self.overrides: dict[str, float] = {}
+        """The demands on b in force at b now."""
+        self.braking: dict[str, int] = {}
+        """b -> the site whose Appendix A braking is in force at b now."""
+
+    def send(self, n: int, overrides: dict[str, float], braking: dict[str, int]) -> None:
+        """Step ``n``'s commands sent; those sent ``lag`` steps ago, or earlier, arrive."""
+        self._sent.append((n, dict(overrides), dict(braking)))
+        while self._sent and self._sent[0][0] <= n - self.lag:
+            _, self.overrides, self.braking = self._sent.popleft()

@@ -32,7 +32,7 @@ from sumo_hov.control.admission import Admission
 from sumo_hov.control.arguments import shared_av_lane, site_logics
 from sumo_hov.control.changes import LineUpChanges
 from sumo_hov.control.commands import apply
-from sumo_hov.control.comms import Channel
+from sumo_hov.control.comms import Channel, CommandLine
 from sumo_hov.control.geometry import MergeSite
 from sumo_hov.control.lane_view import LaneView
 from sumo_hov.control.leaving import AvPath, Leaving
@@ -86,6 +86,8 @@ class HovController(ResultMethods):
         """What the rules see of the other vehicles (None: exactly what SUMO reports, the paper's
         ideal communication); docs/MODEL.md, *Imperfect communication*."""
         self._skip_settled = skip_settled and self.channel is None  # a received state is never settled
+        late = self.channel is not None and self.channel.lag > 0 and comms.scope != "acc"
+        self._commands = CommandLine(self.channel.lag) if late else None  # m's commands to b over V2V
         getters = session.getters()  # the adapter's cheapest per-step calls
         self._view_getters, self._set_speed = getters, getters[2]
         self.acc = AccLoop(params, self.timing, self._set_speed, self._skip_settled, session.acceleration,
@@ -222,15 +224,16 @@ class HovController(ResultMethods):
         imperfect communication each AV sees its leader as received (``seen``)."""
         if not self._skip_settled or view.active_ids or self._overrides or self._any_episode():
             index = view.index
-            overrides = {index[vid]: demand for vid, demand in self._overrides.items() if vid in index}
+            demands, brakes = self._overrides, self._brakes()
+            if self._commands is not None:  # m's commands reach b over the channel, late
+                self._commands.send(round(self.session.time() / self.dt), demands, brakes)
+                demands, brakes = self._commands.overrides, self._commands.braking
+            overrides = {index[vid]: demand for vid, demand in demands.items() if vid in index}
             braking = set()
-            for site in self.sites:
-                if not site.appendix_a.episodes:
-                    continue
-                for b in site.braking():
-                    if b in index:
-                        braking.add(index[b])
-                        self.lineup.state[b].cause = site.index
+            for b, cause in brakes.items():
+                if b in index:
+                    braking.add(index[b])
+                    self.lineup.state[b].cause = cause
             self.acc.run(view, self.lineup, overrides, braking, seen)
         for site in self.sites:
             if site.m is None:
@@ -240,6 +243,10 @@ class HovController(ResultMethods):
             cmd = site.command()
             if cmd is not None:
                 self._set_speed(cmd.vid, cmd.speed)
+
+    def _brakes(self) -> dict[str, int]:
+        """b -> the site whose Appendix A braking at d'_max holds b now."""
+        return {b: site.index for site in self.sites if site.appendix_a.episodes for b in site.braking()}
 
     def _any_episode(self) -> bool:
         for site in self.sites:  # noqa: SIM110 - per step: a loop is cheaper than any() of a generator

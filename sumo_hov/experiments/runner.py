@@ -37,7 +37,7 @@ from sumo_hov.scenario.demand import (
 from sumo_hov.scenario.ids import AV_TYPE, MAIN_PREFIX
 from sumo_hov.scenario.network import NET_FILE, NetworkSpec, build_network, merge_site
 from sumo_hov.sumo.gui import net_viewport
-from sumo_hov.sumo.outputs import count_collisions, read_trips, trip_tables
+from sumo_hov.sumo.outputs import count_collisions, first_collision, read_trips, trip_tables
 from sumo_hov.sumo.session import Session, SumoError, sumo_version
 
 ROUTES, CONFIG, TRIPINFO, COLLISIONS = RunFolder.ROUTES, RunFolder.CONFIG, RunFolder.TRIPINFO, RunFolder.COLLISIONS
@@ -264,6 +264,7 @@ def collect_metrics(scenario: Scenario, out: Path, ctrl: HovController) -> dict[
         "merges": m,
         "failed_merges": ctrl.failed_merges,
         "collisions": collisions,
+        "first_collision_s": first_collision(out / COLLISIONS),
         "mean_wait_s": mean_or_nan(site.waits),
         "mean_queue_time_s": mean_or_nan(site.queue_times),
         "mean_queue_length": site.queue_sum / site.queue_samples if site.queue_samples else math.nan,

@@ -139,8 +139,10 @@ class Comms(Validated):
         choices=("extrapolate", "hold"), neutral=True,
     )  # fmt: skip
     scope: str = param(
-        "all", "which rules see through the channel: all; acc = only each AV's ACC law (Eq. 1); merge = only the "
-        "release, gate, region rules and Appendix A (for ablations)", choices=("all", "acc", "merge"), neutral=True,
+        "merge", "what goes over the channel: merge = the coordination (the release, gate and region rules' and "
+        "Appendix A's view of a, b and m, and m's commands to b), each ACC law reading its leader on board, exactly; "
+        "all = also Eq. (1)'s leader; acc = only Eq. (1)'s leader (ablations)", choices=("merge", "all", "acc"),
+        neutral=True,
     )  # fmt: skip
 
     @property

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -67,6 +68,16 @@ def count_collisions(path: Path) -> int:
     if not path.exists():
         return 0
     return sum(1 for _, elem in ET.iterparse(path, events=("end",)) if elem.tag == "collision")
+
+
+def first_collision(path: Path) -> float:
+    """Time of the first collision in SUMO's collision output [s]; NaN if there is none. After
+    it, SUMO (``collision.action warn``) lets the vehicles overlap, so what follows measures how
+    broken the run is, not further events: report runs with a collision and this time."""
+    if not path.exists():
+        return math.nan
+    times = [float(elem.get("time")) for _, elem in ET.iterparse(path, events=("end",)) if elem.tag == "collision"]
+    return min(times, default=math.nan)
 
 
 def sumo_statistics(path: Path) -> dict[str, int]:

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from sumo_hov.control.comms import Channel
+from sumo_hov.control.comms import Channel, CommandLine
 from sumo_hov.model.params import Comms, ConfigError
 from sumo_hov.scenario.config import Scenario
 
@@ -173,3 +173,19 @@ def truth_view(truth):
             return truth.first_at_or_after(x, s0)
 
     return View()
+
+
+def test_m_s_commands_reach_b_the_channel_s_delay_late_and_none_before():
+    line = CommandLine(lag=3)
+    history = []
+    for n in range(8):
+        demand = {"b": -float(n)} if n >= 2 else {}  # m starts commanding b at step 2
+        braking = {"b": 0} if n >= 4 else {}  # and Appendix A braking at step 4
+        line.send(n, demand, braking)
+        history.append((dict(line.overrides), dict(line.braking)))
+    assert [h[0] for h in history] == [{}, {}, {}, {}, {}, {"b": -2.0}, {"b": -3.0}, {"b": -4.0}]
+    assert [bool(h[1]) for h in history] == [False] * 7 + [True]
+
+
+def test_the_default_scope_sends_the_coordination_and_leaves_each_acc_law_on_board():
+    assert Comms().scope == "merge" and Scenario().comms.scope == "merge"
