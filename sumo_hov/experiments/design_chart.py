@@ -24,7 +24,7 @@ def plot(result: SearchResult, param: str, metric: str, stem: Path) -> list[Path
 
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     xs = [c.x for c in result.candidates]
-    ax.axvspan(result.lo, result.hi, color="tab:green", alpha=0.12, label="not resolved from the best")
+    ax.axvspan(result.lo, result.hi, color="tab:green", alpha=0.12, label="interval of the optimum (95%)")
     ax.errorbar(xs, [c.mean for c in result.candidates], yerr=[min(c.ci95, 1e300) for c in result.candidates],
                 marker="o", capsize=3, linestyle="-", label=f"{metric}, mean ± 95% CI")  # fmt: skip
     b = result.best_candidate
@@ -96,7 +96,7 @@ def plot_chart(
     ax.set_xlabel(x)
     ax.set_ylabel(f"optimal {key.split('.', 1)[1]}")
     ax.set_title(f"{key.split('.', 1)[1]} {'maximising' if maximise else 'minimising'} {metric} "
-                 "(bars: not resolved from the optimum)", fontsize=8)  # fmt: skip
+                 "(bars: the interval of the optimum, 95%)", fontsize=8)  # fmt: skip
     ax.grid(alpha=0.3)
     if series:
         ax.legend(fontsize=7)

@@ -115,7 +115,9 @@ def test_the_table_has_one_row_per_candidate_and_marks_the_best():
     table = frame(result, "t_v", "t_ave_s")
     assert len(table) == len(result.candidates) and table["best"].sum() == 1
     assert table.loc[table["best"], "x"].item() == result.best
-    assert set(table["x"][table["in_optimum_interval"]]) <= {c.x for c in result.candidates if not c.resolved}
+    inside = set(table["x"][table["in_optimum_interval"]])
+    assert inside == {c.x for c in result.candidates if result.lo <= c.x <= result.hi}
+    assert {c.x for c in result.candidates if not c.resolved} <= inside and {result.lo, result.hi} <= inside
 
 
 @pytest.mark.parametrize(
