@@ -1,7 +1,7 @@
 """The error rate of the search's claims and the coverage of its interval of the optimum, each
 over 300 searches of synthetic functions with the noise of a sweep (common random numbers: a
 per-seed shift of sd 0.5 shared by every x, plus sd 0.02 of each x's own), as `sumo-hov
-optimise` runs by default: 5 points, 5 seeds doubled up to 20, 3 rounds (docs/OPTIMISE.md)."""
+optimise` ran the Fig. 3 search: 5 points, 5 seeds doubled up to 20, 3 rounds (docs/OPTIMISE.md)."""
 
 import numpy as np
 import pytest
@@ -37,7 +37,8 @@ def searches(curvature: float):
 
 
 def called_worse(curvature: float = 0.0) -> float:
-    """The share of searches of a flat function in which some candidate is resolved as worse."""
+    """The share of the searches (of a flat function by default) in which some candidate is
+    resolved as worse."""
     return np.mean([any(c.resolved for c in result.candidates) for _, result in searches(curvature)])
 
 
