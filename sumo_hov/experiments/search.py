@@ -302,6 +302,6 @@ def summary_line(result: SearchResult, param: str, metric: str) -> str:
     open_ = sum(not c.resolved for c in result.candidates)
     return (
         f"{metric} {sense} at {param} = {result.best:g} ({b.mean:.4g} ± {b.ci95:.2g}, n = {b.n}); "
-        f"interval of the optimum: {param} in [{result.lo:g}, {result.hi:g}] ({open_} not resolved as worse); "
+        f"interval of the optimum: {param} in [{result.lo:g}, {result.hi:g}] ({open_} candidates not resolved); "
         f"{result.rounds} rounds, stopped: {result.stopped}"
     )
