@@ -101,7 +101,7 @@ class AccLoop:
         self.updates = 0
         """AV updates computed so far (vehicle-steps; the rest were exact no-ops, skipped)."""
         self._d_prime = p.brake_factor * p.d_max
-        self._demand = held_demand_of(timing.dt, timing.mid_lag, p)
+        self._demand = held_demand_of(timing.demand_dt, timing.mid_lag, p)
         self._constants = (
             p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime, -_TOL, p.v_max + _TOL,
             timing.dt, timing.decay, timing.gain, self._demand, -SETTLE_DEMAND,

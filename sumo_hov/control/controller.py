@@ -73,10 +73,11 @@ class HovController(ResultMethods):
         comms: Comms | None = None,
         comms_seed: int = 0,
         failed_merges: str = "remove",
+        integration: str = "second_order",
     ):
         av_lanes = shared_av_lane(sites, refill)
         self.session, self.p, self.dt, self.refill = session, params, step_length, refill
-        self.timing = StepTiming.of(step_length, decision_interval, params.tau)
+        self.timing = StepTiming.of(step_length, decision_interval, params.tau, integration == "first_order")
         self._every = self.timing.every
         self._av_lanes = tuple(av_lanes)
         self._av_offsets = tuple(float(av_lanes[lane]) for lane in self._av_lanes)

@@ -73,12 +73,18 @@ class StepTiming:
     decay: float
     gain: float
     mid_lag: float
+    demand_dt: float
+    """The step over which Eq. (1) is predicted to its midpoint (0: evaluated at the step's start)."""
 
     @classmethod
-    def of(cls, step_length: float, decision_interval: float, tau: float) -> StepTiming:
+    def of(cls, step_length: float, decision_interval: float, tau: float, first_order: bool = False) -> StepTiming:
+        """The constants at ``step_length``; ``first_order``: the earlier scheme (Eq. 1 at the
+        step's start, the speed advanced by the end-of-step acceleration), for the ablation."""
         decay, gain = lag_factors(step_length, tau)
         every = max(1, round(decision_interval / step_length))
-        return cls(step_length, every, decay, gain, mid_lag_factor(step_length, tau))
+        if first_order:
+            return cls(step_length, every, decay, decay * step_length, 0.0, 0.0)
+        return cls(step_length, every, decay, gain, mid_lag_factor(step_length, tau), step_length)
 
 
 @dataclass
@@ -102,6 +108,8 @@ class Attempt:
     """The AV ahead of m's merge point the rules last used (None: none, or the open lane's)."""
     b: str | None = None
     """The AV behind it."""
+    released: tuple[str | None, str | None] | None = None
+    """(a, b) of the pair that released m (None in it: the open lane's virtual vehicle)."""
 
 
 @dataclass

@@ -100,7 +100,12 @@ class SiteLogic:
         self.arrival = arrival if arrival is not None else Arrival.paper(site.hold_x, p)
         """What the release rule predicts for m (T_m, v_m0 of Eqs. 10-11)."""
         self.release = ReleaseScan(
-            site.s0, site.hold_x, p, p.v_max * timing.dt * timing.every, edge=site.upstream_end, arrival=arrival
+            site.s0,
+            site.hold_x,
+            p,
+            p.v_max * timing.dt * timing.every,
+            edge=site.upstream_end if p.open_lane_release else None,
+            arrival=arrival,
         )
         self.appendix_a = AppendixAWatch(site.s0, p, self._emit)
         self.attempt: Attempt | None = None
@@ -181,7 +186,7 @@ class SiteLogic:
         if pair is None:
             return
         b_id, a_id = pair
-        att.phase, att.release_at, att.a, att.b = Phase.APPROACH, t, a_id, b_id
+        att.phase, att.release_at, att.a, att.b, att.released = Phase.APPROACH, t, a_id, b_id, (a_id, b_id)
         self.stats.releases += 1
         self.stats.waits.append(t - att.head_at)
         self.stats.queue_times.append(t - att.queued_at)
@@ -201,7 +206,7 @@ class SiteLogic:
         if x_m + ahead >= site.merge_length:  # passes L before the next tick
             self._fail(t, att, x_m, v_m, out)
             return
-        j, a_id, b_id, x_a, v_a, x_b, v_b = self._neighbours(view, x_m)
+        j, a_id, b_id, x_a, v_a, x_b, v_b = self._neighbours(view, x_m, att)
         att.a, att.b = a_id, b_id
         d = region_decision(x_a, v_a, x_b, v_b, x_m, v_m, self._ramp[att.vid].a, site.merge_length, p)
         att.m_demand, att.rule = d.m_demand, d.rule
@@ -210,13 +215,21 @@ class SiteLogic:
         if d.merge and self.m_lane in site.accel_lanes:  # not while on a junction's internal lane
             self._merge(t, view, att, x_m, v_m, j, d, out)
 
-    def _neighbours(self, view, x_m: float):
+    def _neighbours(self, view, x_m: float, att: Attempt | None = None):
         """(j, a, b, x_a, v_a, x_b, v_b): a is the first AV at or ahead of m (index j in the view), b
-        the one behind; a missing a is far ahead at v_max, a missing b the open lane's (decision 16)."""
+        the one behind; a missing a is far ahead at v_max, a missing b the open lane's (decision 16).
+        With ``region_pair = "released"`` (decision 14's ablation), a and b are the pair that
+        released m while both are on the AV lane."""
         p, s0 = self.p, self.site.s0
         j = view.first_at_or_after(x_m, s0)
         a_id = view.ids[j] if j < len(view.ids) else None
         b_id = view.ids[j - 1] if j > 0 else None
+        if p.region_pair == "released" and att is not None and att.released is not None:
+            index = view.index
+            if all(vid is not None and vid in index for vid in att.released):
+                a_id, b_id = att.released
+                i_a, i_b = index[a_id], index[b_id]
+                return j, a_id, b_id, view.x(i_a) - s0, view.v(i_a), view.x(i_b) - s0, view.v(i_b)
         x_a, v_a = (view.x(j) - s0, view.v(j)) if a_id else (np.inf, p.v_max)
         x_b, v_b = (view.x(j - 1) - s0, view.v(j - 1)) if b_id else (self.site.upstream_end, p.v_max)
         return j, a_id, b_id, x_a, v_a, x_b, v_b

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from sumo_hov.experiments.corridor import CorridorRun, av_lane_finder, end_time, read_sumocfg, run_corridor
-from sumo_hov.model.params import ConfigError, ModelParams
+from sumo_hov.model.params import ConfigError
 from sumo_hov.scenario.config import Scenario, resolve_key, scenario_from_mapping
 
 BALANCE = ("inserted", "arrived", "running", "removed", "not_inserted")
@@ -107,9 +107,11 @@ def check_grid(grid: dict[str, Any], fixed: dict[str, Any], where: str) -> None:
             raise ConfigError(f"{where}: {key}: a corridor sweep takes model keys only (the rest is the .sumocfg's)")
 
 
-def corridor_run_id(base: CorridorBase, model: ModelParams, seed: int) -> str:
-    """A run's stable id: the hash of the corridor, the model values and the seed."""
-    text = json.dumps({"corridor": base.identity(), "model": dataclasses.asdict(model), "seed": seed}, sort_keys=True)
+def corridor_run_id(base: CorridorBase, scenario: Scenario) -> str:
+    """A run's stable id: the hash of the corridor, the model values (neutral keys at their
+    defaults left out, as in :func:`sumo_hov.experiments.sweep.run_id`) and the seed."""
+    model = scenario.identity().get("model", {})
+    text = json.dumps({"corridor": base.identity(), "model": model, "seed": scenario.run.seed}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -31,12 +31,15 @@ def min_merge_spacing(p: ModelParams) -> float:
 def gap_verified(x_a, x_b, p: ModelParams):
     """Verification of Sec. 2: the gap between a and b is at least 2 h v_max + D.
 
-    Written as spacing, x_a - x_b >= 2 (h v_max + D) (decision 1).
+    Written as spacing, x_a - x_b >= 2 (h v_max + D) (decision 1); ``gap_reading = "spacing"``
+    reads the printed 2 h v_max + D as a spacing instead (the ablation).
     """
-    return x_a - x_b >= min_merge_spacing(p)
+    return x_a - x_b >= (min_merge_spacing(p) if p.gap_reading == "gap" else 2.0 * p.h * p.v_max + p.D)
 
 
 def gate_open(sa: float, sb: float, verified: bool, x_a, x_m, p: ModelParams) -> bool:
     """Whether m may change lanes now: a verified gap, S_a >= 0 and S_b >= 0 (Eq. 4), and
-    at least ``merge_min_gap`` between m and a (x_a - x_m - D, decision 2)."""
-    return verified and sa >= 0 and sb >= 0 and x_a - x_m - p.D >= p.merge_min_gap
+    at least ``merge_min_gap`` between m and a (x_a - x_m - D, decision 2; without D where
+    ``min_gap_with_d`` is false, the ablation)."""
+    gap = x_a - x_m - p.D if p.min_gap_with_d else x_a - x_m
+    return verified and sa >= 0 and sb >= 0 and gap >= p.merge_min_gap

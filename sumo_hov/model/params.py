@@ -110,6 +110,23 @@ class ModelParams(Validated):
     v_m0: float = param(
         0.0, "v_m0, target entry speed of Eqs. 11-12; 0 = a_max T_m as printed (decision 19)", "m/s", lo=0.0, hi=70.0
     )
+    gap_reading: str = param(
+        "gap", "decision 1, the verified gap 2 h v_max + D: gap = in the paper's meaning (x_a - x_b - D, so a "
+        "spacing of 2 (h v_max + D)); spacing = x_a - x_b >= 2 h v_max + D (ablation)", choices=("gap", "spacing"),
+        neutral=True,
+    )  # fmt: skip
+    min_gap_with_d: bool = param(
+        True, "decision 2: the minimum gap between a and m as x_a - x_m - D (true) or x_a - x_m (ablation)",
+        neutral=True,
+    )  # fmt: skip
+    region_pair: str = param(
+        "current", "decision 14, a and b in the merge region: current = m's neighbours now; released = the pair that "
+        "released m while both are on the AV lane (ablation)", choices=("current", "released"), neutral=True,
+    )  # fmt: skip
+    open_lane_release: bool = param(
+        True, "decision 21: release against the open lane's virtual a and b (false: pairs of real AVs only, ablation)",
+        neutral=True,
+    )  # fmt: skip
 
     @property
     def D(self) -> float:  # noqa: N802 - the paper's symbol

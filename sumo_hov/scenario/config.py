@@ -76,6 +76,11 @@ class RunSettings(Validated):
         0.1, "interval of release and merge decisions (the paper: 0.1 s)", "s", lo=0.001, hi=10.0
     )
     backend: str = param("libsumo", "SUMO interface", choices=("libsumo", "traci"))
+    integration: str = param(
+        "second_order", "the ACC loop's time integration: second_order = Eq. (1) held at the step's midpoint, Eq. (2) "
+        "exact (docs/MODEL.md); first_order = Eq. (1) at the step's start, v advanced by the end-of-step "
+        "acceleration (the earlier code; ablation)", choices=("second_order", "first_order"), neutral=True,
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -18,6 +18,8 @@ from helpers import golden, regenerate
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = Path(__file__).with_name("golden_identity.json")
 VOLATILE = {"wall_time_s", "cpu_time_s", "backend"}
+ADDED_LATER = {"first_collision_s"}
+"""Metric columns added after the golden was made: not part of the identity while empty in every row."""
 
 pytestmark = pytest.mark.sumo
 
@@ -41,6 +43,7 @@ def sweep_rows_digest(out: Path) -> str:
     # a key added later that changes nothing at its default is not part of the identity
     neutral = {key.split(".", 1)[1]: value for key, value in neutral_defaults().items()}
     rows = rows.drop(columns=[c for c, v in neutral.items() if c in rows and (rows[c] == v).all()])
+    rows = rows.drop(columns=[c for c in ADDED_LATER if c in rows and rows[c].isna().all()])
     return _digest(rows.to_dict(orient="records"))
 
 

@@ -198,3 +198,15 @@ def test_the_cli_table_the_sweep_columns_and_the_report_come_from_the_registry()
 def test_a_scenario_path_with_a_nul_byte_is_a_config_error_not_a_crash():
     with pytest.raises(ConfigError, match="cannot read"):
         load_scenario("s\x00.toml")
+
+
+def test_the_ablation_switches_at_their_defaults_leave_every_run_id_as_it_was():
+    """Decisions 1, 2, 14, 21 and the time integration: neutral keys, so sweeps recorded before
+    they existed keep their rows."""
+    identity = Scenario().identity()
+    for section, key in (("model", "gap_reading"), ("model", "min_gap_with_d"), ("model", "region_pair"),
+                         ("model", "open_lane_release"), ("run", "integration")):  # fmt: skip
+        assert key not in identity.get(section, {})
+        other = {"gap_reading": "spacing", "min_gap_with_d": False, "region_pair": "released",
+                 "open_lane_release": False, "integration": "first_order"}[key]  # fmt: skip
+        assert key in Scenario().with_values({f"{section}.{key}": other}).identity()[section]

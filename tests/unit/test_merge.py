@@ -510,3 +510,17 @@ def test_the_release_rule_predicts_the_limited_profile_and_is_the_papers_without
     assert arr.v_m0 == pytest.approx(expected_entry_speed(X_G, P) - (v_free - v_slow))
     # the step length of the prediction does not matter
     assert predict_arrival(X_G, P, slow, dt=0.005)[0] == pytest.approx(t_slow, abs=0.02)
+
+
+def test_decision_1_the_printed_gap_read_as_a_spacing_verifies_narrower_gaps():
+    p = ModelParams()
+    spacing = 2 * p.h * p.v_max + p.D + 3.0  # between 2 h v_max + D (83.5 m) and 2 (h v_max + D) (91 m)
+    assert not gap_verified(spacing, 0.0, p)
+    assert gap_verified(spacing, 0.0, dataclasses.replace(p, gap_reading="spacing"))
+
+
+def test_decision_2_the_minimum_gap_without_d_lets_m_merge_closer_to_a():
+    p = ModelParams()
+    x_a = p.merge_min_gap + 3.0  # x_a - x_m = 13 m: a gap of 5.5 m with D
+    assert not gate_open(1.0, 1.0, True, x_a, 0.0, p)
+    assert gate_open(1.0, 1.0, True, x_a, 0.0, dataclasses.replace(p, min_gap_with_d=False))

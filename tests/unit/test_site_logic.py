@@ -7,6 +7,7 @@ region rule, Appendix A's trigger and release, a failed merge, the refill.
 
 from __future__ import annotations
 
+import dataclasses
 from bisect import bisect_left
 from dataclasses import replace
 
@@ -327,3 +328,27 @@ def test_the_ramp_vehicles_of_a_users_demand_on_their_way_to_x_g_are_queued():
     logic.register_ramp_vehicle("r1", 0.0)
     logic.register_ramp_vehicle("r2", 1.0)
     assert logic.roles() == {"r1": Role.QUEUED, "r2": Role.QUEUED}
+
+
+def test_decision_21_off_an_empty_av_lane_releases_nobody():
+    """The ablation: without the open lane's virtual a and b, Eqs. (8)-(11) need a real pair."""
+    logic, reader, _ = make_logic(p=dataclasses.replace(P, open_lane_release=False))
+    waiting_head(logic, reader)
+    logic.decide(0.2, FakeView([]), {})
+    assert logic.attempt.phase is not Phase.APPROACH
+
+
+def test_decision_14_ablated_the_region_rules_keep_to_the_pair_that_released_m():
+    """m drifted past its releasing pair's a: with the default its neighbours are the rules' a and
+    b; with region_pair = released, the releasing pair while both are on the AV lane."""
+    view = FakeView([("b", -60.0, 38.0), ("a", 5.0, 38.0), ("c", 200.0, 38.0)])
+    for pair, expected in (("current", ("c", "a")), ("released", ("a", "b"))):
+        p = dataclasses.replace(P, region_pair=pair)
+        logic, reader, events = make_logic(p=p)
+        waiting_head(logic, reader)
+        logic.attempt.phase, logic.attempt.released = Phase.REGION, ("a", "b")
+        logic._ramp["ramp.0"].a = 0.0
+        reader.where["ramp.0"] = ("accel_0", 10.0, 29.4)
+        logic.read_m()
+        logic.decide(20.0, view, {})
+        assert (logic.attempt.a, logic.attempt.b) == expected
