@@ -16,6 +16,7 @@ with its own seed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +35,7 @@ RAMP_SPEED = 19.44
 """[m/s] 70 km/h, an ordinary ramp."""
 LOOP_SPEED = 11.11
 """[m/s] 40 km/h, the loop ramp of a cloverleaf."""
+HEADER = "<!-- built by sumo_hov.scenario.motorway with netconvert -->"
 
 
 @dataclass(frozen=True)
@@ -113,12 +115,19 @@ def av_lanes(spec: MotorwaySpec) -> list[str]:
 
 def permissions_xml(spec: MotorwaySpec) -> str:
     """The patch that makes the rightmost through lane the AV lane and the ramps AV-only."""
-    rows = []
-    for edge, av_index in mainline(spec):
-        lanes = [f'<lane index="{i}" allow="{AV_CLASS}"/>' for i in range(av_index + 1)]  # added lane, AV lane
-        lanes += [f'<lane index="{i}" disallow="{AV_CLASS}"/>' for i in range(av_index + 1, av_index + spec.lanes)]
-        rows.append(f'    <edge id="{edge}">{"".join(lanes)}</edge>')
     ramps = [edge for _, edge, _ in spec.on_ramps()] + [edge for _, edge in spec.off_ramps()]
+    return permissions_patch(mainline(spec), spec.lanes, ramps)
+
+
+def permissions_patch(edges: Sequence[tuple[str, int]], through_lanes: int, ramps: Sequence[str]) -> str:
+    """A netconvert edge patch: on each mainline edge (with its AV lane's index) the lanes up to
+    the AV lane (an added acceleration or deceleration lane, the AV lane) admit only the AV class
+    and the ``through_lanes - 1`` lanes left of it do not; the ``ramps`` admit only the AV class."""
+    rows = []
+    for edge, av_index in edges:
+        lanes = [f'<lane index="{i}" allow="{AV_CLASS}"/>' for i in range(av_index + 1)]  # added lane, AV lane
+        lanes += [f'<lane index="{i}" disallow="{AV_CLASS}"/>' for i in range(av_index + 1, av_index + through_lanes)]
+        rows.append(f'    <edge id="{edge}">{"".join(lanes)}</edge>')
     rows += [f'    <edge id="{edge}" allow="{AV_CLASS}"/>' for edge in ramps]
     return plain_element("edges", rows)
 
@@ -127,10 +136,16 @@ def build(folder: str | Path, spec: MotorwaySpec) -> Path:
     """Build ``motorway.net.xml`` in ``folder``: netconvert with ``--ramps.guess`` on the plain
     XML, then the permissions patch; return the net's path."""
     folder = Path(folder)
-    write_plain_files(folder, PLAIN_FILES + (PATCH_FILE,), (*plain_xml(spec), permissions_xml(spec)))
-    header = "<!-- built by sumo_hov.scenario.motorway with netconvert -->"
+    write_plain_files(folder, PLAIN_FILES, plain_xml(spec))
     nod, edg = PLAIN_FILES
-    netconvert(folder, ["--node-files", nod, "--edge-files", edg, "--ramps.guess", "true"], RAW_FILE, header)
+    netconvert(folder, ["--node-files", nod, "--edge-files", edg, "--ramps.guess", "true"], RAW_FILE, HEADER)
+    return apply_patch(folder, permissions_xml(spec), HEADER)
+
+
+def apply_patch(folder: Path, patch: str, header: str) -> Path:
+    """Write ``patch`` (an edge patch) as ``motorway.perm.edg.xml`` and build ``motorway.net.xml``
+    from ``motorway.raw.net.xml`` with it (netconvert's second pass); return the net's path."""
+    write_plain_files(folder, (PATCH_FILE,), (patch,))
     return netconvert(folder, ["--sumo-net-file", RAW_FILE, "--edge-files", PATCH_FILE], NET_FILE, header)
 
 
@@ -148,9 +163,17 @@ class MotorwayDemand:
     """General traffic on the other lanes."""
 
 
-def _flow(fid: str, vtype: str, origin: str, dest: str, veh_per_h: float, end: float, lane: str) -> str:
+def flow(fid: str, vtype: str, origin: str, dest: str, veh_per_h: float, end: float, lane: str) -> str:
+    """A route file's Poisson ``<flow>`` from edge ``origin`` to edge ``dest``, at full speed."""
     return (f'    <flow id="{fid}" type="{vtype}" from="{origin}" to="{dest}" begin="0" end="{end:g}" '
             f'period="exp({veh_per_h / 3600.0:.6g})" departLane="{lane}" departSpeed="max"/>')  # fmt: skip
+
+
+def vtypes(p: ModelParams) -> list[str]:
+    """The vTypes: the AVs (``cav``) and ramp AVs (``cav_ramp``) of the AV class, the cars."""
+    return [av_vtype(AV_TYPE, p, driver_attrs=False, speedDev="0", color="0,160,255"),  # automated: no speed spread
+            av_vtype(RAMP_TYPE, p, driver_attrs=False, speedDev="0", color="255,140,0"),
+            f'    <vType id="{CAR_TYPE}" vClass="passenger" color="180,180,180"/>']  # fmt: skip
 
 
 def routes_xml(spec: MotorwaySpec, demand: MotorwayDemand, p: ModelParams, end: float) -> str:
@@ -158,23 +181,26 @@ def routes_xml(spec: MotorwaySpec, demand: MotorwayDemand, p: ModelParams, end: 
     first, last = spec.section(0), spec.section(spec.sections - 1)
     offs = spec.off_ramps()
     through = demand.av * (1.0 - (demand.exit_share if offs else 0.0))
-    rows = [av_vtype(AV_TYPE, p, driver_attrs=False, speedDev="0", color="0,160,255"),  # automated: no speed spread
-            av_vtype(RAMP_TYPE, p, driver_attrs=False, speedDev="0", color="255,140,0"),
-            f'    <vType id="{CAR_TYPE}" vClass="passenger" color="180,180,180"/>',
-            _flow("av", AV_TYPE, first, last, through, end, "0")]  # fmt: skip
+    rows = [*vtypes(p), flow("av", AV_TYPE, first, last, through, end, "0")]
     exiting = demand.av * demand.exit_share / max(len(offs), 1)
-    rows += [_flow(f"av_{edge.split('#')[0]}", AV_TYPE, first, edge, exiting, end, "0") for _, edge in offs]
-    rows += [_flow(f"ramp_{edge.split('#')[0]}", RAMP_TYPE, edge, last, demand.ramp, end, "0")
+    rows += [flow(f"av_{edge.split('#')[0]}", AV_TYPE, first, edge, exiting, end, "0") for _, edge in offs]
+    rows += [flow(f"ramp_{edge.split('#')[0]}", RAMP_TYPE, edge, last, demand.ramp, end, "0")
              for _, edge, _ in spec.on_ramps()]  # fmt: skip
-    rows.append(_flow("car", CAR_TYPE, first, last, demand.general, end, "best"))
+    rows.append(flow("car", CAR_TYPE, first, last, demand.general, end, "best"))
     return plain_element("routes", sorted(rows, key=lambda row: "<flow" in row))
 
 
 def write_config(folder: str | Path, spec: MotorwaySpec, demand: MotorwayDemand, p: ModelParams, end: float) -> Path:
     """The route file and a ``motorway.sumocfg`` naming the net and the routes (the user's own
     configuration, as a study would have it: none of the options the plugin needs)."""
+    return write_sumocfg(folder, routes_xml(spec, demand, p, end), end)
+
+
+def write_sumocfg(folder: str | Path, routes: str, end: float) -> Path:
+    """Write ``routes`` as ``motorway.rou.xml`` and a ``motorway.sumocfg`` naming
+    ``motorway.net.xml`` and it, ending at ``end``; return the configuration's path."""
     folder = Path(folder)
-    write_plain_files(folder, (ROUTE_FILE,), (routes_xml(spec, demand, p, end),))
+    write_plain_files(folder, (ROUTE_FILE,), (routes,))
     config = (f'<configuration>\n    <input>\n        <net-file value="{NET_FILE}"/>\n'
               f'        <route-files value="{ROUTE_FILE}"/>\n    </input>\n'
               f'    <time>\n        <end value="{end:g}"/>\n    </time>\n</configuration>\n')  # fmt: skip
