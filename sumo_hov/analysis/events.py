@@ -23,6 +23,9 @@ EVENT_FIELDS = (
     "spacing",
     "reason",
 )
+TEXT_FIELDS = ("site", "event", "vehicle", "a", "b", "m", "rule", "reason")
+"""Columns of SUMO IDs and names: text even where every one is a number (an OSM import's ramp,
+and so its site, is named by its way, ``31101``; a route file may number its vehicles)."""
 
 
 def write_events(path: Path, events: list[dict]) -> None:
@@ -35,3 +38,10 @@ def write_events(path: Path, events: list[dict]) -> None:
             writer.writerows(events)
 
     atomic_write(path, write)
+
+
+def read_events(path: Path):
+    """The events table written by :func:`write_events` (pandas), its IDs as text."""
+    import pandas as pd
+
+    return pd.read_csv(path, dtype=dict.fromkeys(TEXT_FIELDS, str))

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from sumo_hov.analysis.events import read_events
 from sumo_hov.analysis.fcd_events import fcd_events
 from sumo_hov.analysis.trajectory_files import TRACE_KINDS
 from sumo_hov.control.trace import COLUMNS
@@ -153,7 +154,7 @@ def _load(folder: Path) -> Trajectories:
     trace = pd.read_parquet(run / run.TRACE)
     trace["time"] = trace["time"].round(6)
     queue = pd.read_parquet(run / run.QUEUE) if (run / run.QUEUE).exists() else None
-    events = pd.read_csv(run / run.EVENTS)
+    events = read_events(run / run.EVENTS)
     if events.empty and "site" not in events:
         events = pd.DataFrame(columns=["time", "site", "event", "vehicle", "x"])
     return Trajectories(fcd, trace, queue, events, sites, params, step_length, fcd_period)
