@@ -30,7 +30,7 @@ from sumo_hov.sumo.netfile import load_net
 OSM_FILE = Path(__file__).resolve().parent / "motorway.osm"
 OSM_OPTIONS = ["--geometry.remove", "true", "--ramps.guess", "true", "--junctions.join", "true",
                "--tls.guess", "false", "--output.original-names", "true"]  # fmt: skip
-"""The usual options of an OSM import (no traffic lights to guess on a motorway; each edge keeps
+"""The usual options of an OSM import (no traffic lights to guess on a motorway; each lane keeps
 the OSM way it came from as its ``origId``)."""
 HEADER = "<!-- built by examples/osm_corridor/build.py with netconvert from an OSM file -->"
 THROUGH_LANES = 3
