@@ -55,7 +55,7 @@ def test_a_corridor_sweep_runs_is_killed_resumes_and_plot_and_report_draw_it(cor
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "sumo_hov", "sweep", str(path), "--jobs", "1", "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
-    deadline = time.time() + 180
+    deadline = time.time() + 900  # a loaded machine: the first row can take minutes
     while time.time() < deadline and len(_rows(out)) < 1:
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)
