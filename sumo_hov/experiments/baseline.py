@@ -18,6 +18,7 @@ controller (``streams(seed)["ramp"]``), inserted at rest at x_g. Ramp vehicles a
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -85,7 +86,17 @@ METHODS: dict[str, SumoMethod] = {
                    summary="SUMO's CACC model and the sublane lane changer SL2015 (lateral resolution 0.8 m)"),
     )
 }  # fmt: skip
-"""The SUMO configurations ``compare`` can run (docs/BASELINES.md says why each setting)."""
+OVERTAKE_RIGHT = ("--lanechange.overtake-right", "true")
+"""SUMO's switch that lets a vehicle pass a slower one in the lane to its left: the ramp's
+acceleration lane is left of the AV lane, so without it LC2013 and SL2015 keep the AV-lane
+vehicles from passing a slow ramp vehicle beside them above 60 km/h (docs/BASELINES.md)."""
+METHODS.update({
+    f"{m.name}_otr": dataclasses.replace(m, name=f"{m.name}_otr", sumo_args=(*m.sumo_args, *OVERTAKE_RIGHT),
+                                         summary=f"{m.summary}; overtaking on the right allowed")
+    for m in list(METHODS.values())
+})  # fmt: skip
+"""The SUMO configurations ``compare`` can run (docs/BASELINES.md says why each setting), each
+also as ``<name>_otr`` with overtaking on the right allowed."""
 
 
 def ramp_routes_xml(scenario: Scenario, spec: NetworkSpec) -> str:

@@ -315,3 +315,13 @@ def test_the_comparisons_table_and_figure_draw_their_metrics_from_the_registry()
     labels = {key: label for key, label, _ in COLUMNS}
     assert labels["failed_merges"] == "failed merges" and labels["a_tot"] == BY_KEY["a_tot"].short
     assert dict((k, f) for k, _, f in COLUMNS)["collisions"] == ".1f"  # a count's mean over seeds
+
+
+def test_every_sumo_configuration_also_runs_with_overtaking_on_the_right_allowed_and_nothing_else_changed():
+    base = [name for name in METHODS if not name.endswith("_otr")]
+    assert base and all(f"{name}_otr" in METHODS for name in base) and len(METHODS) == 2 * len(base)
+    for name in base:
+        plain, otr = METHODS[name], METHODS[f"{name}_otr"]
+        assert otr.vtype_attrs() == plain.vtype_attrs()
+        assert otr.sumo_args == (*plain.sumo_args, "--lanechange.overtake-right", "true")
+        assert "--lanechange.overtake-right" not in plain.sumo_args
