@@ -220,4 +220,6 @@ def _simulate(session: Session, ctrl, duration: float) -> tuple[dict[str, int], 
     balance["running"] = api.vehicle.getIDCount()
     balance["not_inserted"] = len(sim.getPendingVehicles())
     balance["removed"] = balance["inserted"] - balance["arrived"] - balance["running"]
+    # ramp vehicles that needed more than their decel to stop at x_g (sumo/holds.py)
+    balance["held_harder"], balance["held_harder_max_decel_mps2"] = session.holds.count, session.holds.max_decel
     return balance, sim.getTime()

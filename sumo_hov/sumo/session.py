@@ -11,6 +11,8 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 
+from sumo_hov.sumo.holds import Holds
+
 _labels = itertools.count()
 
 
@@ -91,6 +93,7 @@ class Session:
         """The per-step calls, bound once. libsumo's Python wrappers add a call layer per
         value; its compiled functions are used directly."""
         api = self._api
+        self.holds = Holds(api.vehicle)
         raw = getattr(module, "_libsumo", None) if self.backend == "libsumo" else None
 
         def pick(name: str, fallback):
@@ -319,12 +322,9 @@ class Session:
         return self._get_lane(vid), self._get_pos(vid), self._get_speed(vid)
 
     def stop_at(self, vid: str, lane: str, pos: float) -> None:
-        """Make a vehicle stop with its front at ``pos`` on ``lane`` until :meth:`resume`."""
-        edge, _, index = lane.rpartition("_")
-        try:
-            self._api.vehicle.setStop(vid, edge, pos=pos, laneIndex=int(index), duration=1e7)
-        except Exception as err:  # noqa: BLE001 - libsumo and TraCI raise different types
-            raise SumoError(f"hold: ramp vehicle {vid!r} cannot stop at {pos:.1f} m on {lane!r}: {err}") from err
+        """Make a vehicle stop with its front at ``pos`` on ``lane`` until :meth:`resume` (harder
+        than its decel if it must: :mod:`sumo_hov.sumo.holds`)."""
+        self.holds.stop_at(vid, lane, pos)
 
     def stopped_at(self, vid: str, lane: str) -> bool:
         vehicle = self._api.vehicle
@@ -339,6 +339,7 @@ class Session:
 
     def resume(self, vid: str) -> None:
         self._api.vehicle.resume(vid)
+        self.holds.resumed(vid)
 
     def set_speed(self, vid: str, speed: float) -> None:
         self._set_speed(vid, float(speed))

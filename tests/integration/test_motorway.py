@@ -140,6 +140,33 @@ def test_corridor_reads_its_outputs_where_the_configuration_sets_an_output_prefi
     assert "co2_kg" not in result["delays_by_type"]["car"]  # without the emissions device
 
 
+def test_a_ramp_vehicle_too_fast_to_stop_at_x_g_at_its_decel_is_held_harder_and_given_its_decel_back(motorway_cfg):
+    """SUMO refuses a stop a vehicle cannot reach at its vType's decel (a failed run before):
+    the hold gives it what it needs, up to its emergencyDecel, and a ControlError beyond."""
+    from sumo_hov.control.policing import ControlError
+    from sumo_hov.sumo.session import Session
+
+    with Session(["-c", str(motorway_cfg), "--no-step-log", "true"]) as session:
+        vehicle = session.api.vehicle
+        vid = None
+        while vid is None:
+            session.step()
+            fast = [v for v in vehicle.getIDList() if vehicle.getTypeID(v) == mw.RAMP_TYPE and vehicle.getSpeed(v) > 15]
+            vid = fast[0] if fast else None
+        lane, pos, speed = vehicle.getLaneID(vid), vehicle.getLanePosition(vid), vehicle.getSpeed(vid)
+        decel = vehicle.getDecel(vid)
+        with pytest.raises(ControlError, match="cannot stop at x_g"):
+            session.stop_at(vid, lane, pos + 1.0)  # not even at emergencyDecel
+        target = pos + 0.6 * speed**2 / (2 * decel)  # too close at decel, not at emergencyDecel
+        session.stop_at(vid, lane, target)
+        assert session.holds.count == 1 and vehicle.getDecel(vid) > decel
+        for _ in range(200):
+            session.step()
+        assert vehicle.getSpeed(vid) == 0.0 and abs(vehicle.getLanePosition(vid) - target) < 1.0
+        session.resume(vid)
+        assert vehicle.getDecel(vid) == decel
+
+
 @pytest.mark.parametrize("case, message", [("missing", "cannot read"), ("malformed", "not a SUMO configuration"),
                                            ("no-net", "names no net-file"), ("no-sites", "no merge sites"),
                                            ("vtype", "'nope'"), ("set", "model keys only")])  # fmt: skip
