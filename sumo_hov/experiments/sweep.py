@@ -81,9 +81,7 @@ class Sweep:
         for p_index, (variant, point) in enumerate(self.labelled_points()):
             for s_index, seed in enumerate(self.seed_list()):
                 scenario = base.with_values({**point, "run.seed": seed})
-                rid = (
-                    run_id(scenario) if self.corridor is None else corridor_run_id(self.corridor, scenario.model, seed)
-                )
+                rid = run_id(scenario) if self.corridor is None else corridor_run_id(self.corridor, scenario)
                 out.append(RunSpec(rid, p_index, s_index, seed, point, scenario, variant, self.corridor))
         return out
 

@@ -53,10 +53,13 @@ def test_a_corridor_sweep_runs_is_killed_resumes_and_plot_and_report_draw_it(cor
     path = corridor / "tv.toml"
     path.write_text(SWEEP)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "sumo_hov", "sweep", str(path), "--jobs", "1", "--out", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    err = tmp_path / "stderr.txt"
+    with err.open("w") as stderr:
+        command = [sys.executable, "-m", "sumo_hov", "sweep", str(path), "--jobs", "1", "--out", str(out)]
+        proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
     deadline = time.time() + 900  # a loaded machine: the first row can take minutes
     while time.time() < deadline and len(_rows(out)) < 1:
+        assert proc.poll() is None or _rows(out), f"the sweep ended before its first row: {err.read_text()}"
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
