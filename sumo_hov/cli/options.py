@@ -121,6 +121,6 @@ def check_out(path: Path) -> None:
 
 def add_emissions_option(parser: argparse.ArgumentParser) -> None:
     """``--no-emissions``: without SUMO's emissions device (CO2, fuel and electricity per vType
-    and vClass in result.json; it costs SUMO about 40% more time)."""
+    and vClass in result.json; it made SUMO 40-80% slower on the default scenario)."""
     parser.add_argument("--no-emissions", dest="emissions", action="store_false",
                         help="without SUMO's emissions device (no CO2, fuel, electricity; faster)")  # fmt: skip

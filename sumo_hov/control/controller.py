@@ -87,7 +87,7 @@ class HovController(ResultMethods):
         """What the rules see of the other vehicles (None: exactly what SUMO reports, the paper's
         ideal communication); docs/MODEL.md, *Imperfect communication*."""
         self._skip_settled = skip_settled and self.channel is None  # a received state is never settled
-        late = self.channel is not None and self.channel.lag > 0 and comms.scope != "acc"
+        late = self.channel is not None and self.channel.lag > 0 and comms.scope != "acc" and comms.commands == "late"
         self._commands = CommandLine(self.channel.lag) if late else None  # m's commands to b over V2V
         getters = session.getters()  # the adapter's cheapest per-step calls
         self._view_getters, self._set_speed = getters, getters[2]

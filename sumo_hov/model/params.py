@@ -161,6 +161,15 @@ class Comms(Validated):
         "all = also Eq. (1)'s leader; acc = only Eq. (1)'s leader (ablations)", choices=("merge", "all", "acc"),
         neutral=True,
     )  # fmt: skip
+    commands: str = param(
+        "late", "m's commands to b (Eqs. 13, 16, Appendix A) with scope merge or all: late = they arrive the channel's "
+        "delay late; instant = at once (as measured before they went over the channel)", choices=("late", "instant"),
+        neutral=True,
+    )  # fmt: skip
+
+    IDENTIFIED = ("scope", "commands")
+    """Keys always part of a run's identity where the channel is not ideal: their defaults changed
+    after runs with a channel were recorded, so a recorded run never stands for a new one."""
 
     @property
     def ideal(self) -> bool:

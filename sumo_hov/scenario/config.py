@@ -79,7 +79,7 @@ class RunSettings(Validated):
     integration: str = param(
         "second_order", "the ACC loop's time integration: second_order = Eq. (1) held at the step's midpoint, Eq. (2) "
         "exact (docs/MODEL.md); first_order = Eq. (1) at the step's start, v advanced by the end-of-step "
-        "acceleration (the earlier code; ablation)", choices=("second_order", "first_order"), neutral=True,
+        "acceleration, in the AV-lane ACC loop only (the ramp approach and the safety check stay exact; ablation)", choices=("second_order", "first_order"), neutral=True,
     )  # fmt: skip
 
     def __post_init__(self) -> None:
@@ -141,6 +141,8 @@ class Scenario:
             part = getattr(self, name)
             table = {f.name: getattr(part, f.name) for f in dataclasses.fields(part)
                      if not (f.metadata["neutral"] and getattr(part, f.name) == f.default)}  # fmt: skip
+            if name == "comms" and not part.ideal:
+                table.update({key: getattr(part, key) for key in part.IDENTIFIED})
             if table:
                 out[name] = table
         return out

@@ -4,8 +4,9 @@ SUMO refuses a stop that a vehicle cannot reach braking at its vType's ``decel``
 brake"). A ramp vehicle of a user's demand is given its stop at x_g when it departs; one that
 departs fast (``departSpeed="max"`` with a ``speedFactor`` above 1, a ``speedDev`` > 0 draws them)
 on a short ramp may need more than ``decel`` to stop there. It then gets the deceleration it
-needs, at most its ``emergencyDecel``, until it is released (docs/PLUGIN.md, *Errors and
-warnings*); one that cannot stop there even at that is a ControlError naming it.
+needs (times :data:`MARGIN`, at most its ``emergencyDecel``) until it is released
+(docs/PLUGIN.md, *Errors and warnings*); one that cannot stop there even at its
+``emergencyDecel``, or whose stop SUMO refuses for another reason, is a ControlError naming it.
 """
 
 from __future__ import annotations
@@ -38,15 +39,22 @@ class Holds:
             refused = err
         need = self._needed(vid, lane, pos)
         decel, emergency = self._vehicle.getDecel(vid), self._vehicle.getEmergencyDecel(vid)
-        if need is None or need * MARGIN > emergency:
-            reach = "" if need is None else f" (it needs {need:.1f} m/s², its emergencyDecel is {emergency:g})"
-            raise ControlError(f"hold: ramp vehicle {vid!r} cannot stop at x_g, {pos:.1f} m on {lane!r}{reach}: "
-                               f"{refused}; move x_g downstream or let it depart slower") from None  # fmt: skip
-        self._vehicle.setDecel(vid, need * MARGIN)
-        self._vehicle.setStop(vid, edge, pos=pos, laneIndex=int(index), duration=1e7)
-        self.raised[vid] = (decel, need * MARGIN)
+        where = f"hold: ramp vehicle {vid!r} cannot stop at x_g, {pos:.1f} m on {lane!r}"
+        if need is None or need <= decel:  # refused for another reason than braking
+            raise ControlError(f"{where}: {refused}") from None
+        if need > emergency:
+            raise ControlError(f"{where} (it needs {need:.1f} m/s², its emergencyDecel is {emergency:g}): {refused}; "
+                               "move x_g downstream or let it depart slower") from None  # fmt: skip
+        given = min(need * MARGIN, emergency)
+        self._vehicle.setDecel(vid, given)
+        try:
+            self._vehicle.setStop(vid, edge, pos=pos, laneIndex=int(index), duration=1e7)
+        except Exception as err:  # noqa: BLE001 - as above
+            self._vehicle.setDecel(vid, decel)
+            raise ControlError(f"{where} even at {given:.1f} m/s²: {err}") from None
+        self.raised[vid] = (decel, given)
         self.count += 1
-        self.max_decel = max(self.max_decel, need * MARGIN)
+        self.max_decel = max(self.max_decel, given)
 
     def _needed(self, vid: str, lane: str, pos: float) -> float | None:
         """v^2 / (2 d) to stop at ``pos`` on ``lane`` from where ``vid`` is (None: not on the way there

@@ -38,7 +38,7 @@ def test_imperfect_comms_change_what_the_rules_see_not_the_demand_and_repeat_wit
     assert (a / "events.csv").read_text() != (ideal / "events.csv").read_text()  # the rules saw otherwise
     params = json.loads((a / "result.json").read_text())["params"]
     assert params["comms"] == {"delay": 0.5, "loss": 0.3, "noise_x": 0.5, "noise_v": 0.2, "stale": "extrapolate",
-                               "scope": "merge"}  # fmt: skip
+                               "scope": "merge", "commands": "late"}  # fmt: skip
 
 
 def test_a_scope_limits_the_channel_to_the_acc_law_or_the_merge_rules(tmp_path):

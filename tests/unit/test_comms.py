@@ -189,3 +189,13 @@ def test_m_s_commands_reach_b_the_channel_s_delay_late_and_none_before():
 
 def test_the_default_scope_sends_the_coordination_and_leaves_each_acc_law_on_board():
     assert Comms().scope == "merge" and Scenario().comms.scope == "merge"
+
+
+def test_with_a_channel_its_scope_and_commands_are_always_part_of_a_runs_identity():
+    """Their defaults changed after runs with a channel were recorded: such a recorded run (no
+    scope in its identity) must never stand for a new one; ideal runs keep their identity."""
+    assert "comms" not in Scenario().identity()
+    late = Scenario().with_values({"comms.delay": 0.5}).identity()["comms"]
+    assert late == {"delay": 0.5, "scope": "merge", "commands": "late"}
+    instant = Scenario().with_values({"comms.delay": 0.5, "comms.commands": "instant"}).identity()["comms"]
+    assert instant["commands"] == "instant"
