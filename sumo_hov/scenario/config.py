@@ -79,7 +79,8 @@ class RunSettings(Validated):
     integration: str = param(
         "second_order", "the ACC loop's time integration: second_order = Eq. (1) held at the step's midpoint, Eq. (2) "
         "exact (docs/MODEL.md); first_order = Eq. (1) at the step's start, v advanced by the end-of-step "
-        "acceleration, in the AV-lane ACC loop only (the ramp approach and the safety check stay exact; ablation)", choices=("second_order", "first_order"), neutral=True,
+        "acceleration, in the AV-lane ACC loop only (the ramp approach and the safety check stay exact; ablation)",
+        choices=("second_order", "first_order"), neutral=True,
     )  # fmt: skip
 
     def __post_init__(self) -> None:
