@@ -41,6 +41,9 @@ class Metric:
     """A key of a run's result (the README's table); False: a metric of the comparison only."""
     corridor: bool = False
     """A column of a corridor sweep's results only (sumo_hov.experiments.corridor_sweep)."""
+    group: str = "main"
+    """Which of the comparison's tables shows it: ``main``, ``totals`` (over every scheduled
+    vehicle) or ``balance`` (the vehicle balance at T_max)."""
 
 
 CORRIDOR_ONLY = {"cli": False, "sweep": False, "result": False, "corridor": True}
@@ -98,6 +101,25 @@ METRICS: tuple[Metric, ...] = (
     Metric("mainline_not_inserted", "mainline AVs not inserted", "", "d",
            "scheduled mainline AVs never seen on the AV lane by T_max (their delay is missing from trip_delay_s)",
            short="mainline not inserted", **COMPARED_ONLY),
+    Metric("total_delay_veh_s", "total delay of every scheduled vehicle", "veh s", ".0f",
+           "Σ over every vehicle due by T_max, mainline and ramp, of its timeLoss up to its arrival, T_max or its "
+           "removal plus its wait from due to inserted; T_max minus due if never inserted (NaN: unlimited ramp)",
+           short="total delay [veh s]", group="totals", **COMPARED_ONLY),
+    Metric("main_delay_veh_s", "total delay of the mainline", "veh s", ".0f",
+           "the total delay of the mainline AVs alone (due at their scheduled entry)",
+           short="mainline [veh s]", group="totals", **COMPARED_ONLY),
+    Metric("ramp_delay_veh_s", "total delay of the ramp", "veh s", ".0f",
+           "the total delay of the ramp vehicles alone (due at their arrival; NaN: unlimited ramp)",
+           short="ramp [veh s]", group="totals", **COMPARED_ONLY),
+    Metric("acc_sq", "Σ θ(a) a² Δt", "m^2/s^3", ".1f",
+           "the integral of Eq. (6) before any normalisation: over every AV-lane vehicle and step",
+           short="Σθ(a)a²Δt [m²/s³]", group="totals", **COMPARED_ONLY),
+    Metric("dec_sq", "Σ θ(−a) a² Δt", "m^2/s^3", ".1f", "the integral of Eq. (7) before any normalisation",
+           short="Σθ(−a)a²Δt [m²/s³]", group="totals", **COMPARED_ONLY),
+    *(Metric(f"{stream}_{count}", f"{stream} vehicles {count}", "", "d",
+             f"vehicle balance at T_max, {stream}: {count}", short=f"{stream} {count}", group="balance",
+             **COMPARED_ONLY)
+      for stream in ("main", "ramp") for count in ("scheduled", "arrived", "running", "removed", "waiting")),
     Metric("max_decel_mps2", "largest AV-lane deceleration", "m/s^2", ".2f",
            "largest deceleration of an AV-lane vehicle between two steps"),
     Metric("speed_violations", "speeds outside [0, v_max]", "", "d", "AV-lane samples with a speed outside [0, v_max]",
@@ -140,9 +162,9 @@ def mean_fmt(metric: Metric) -> str:
     return ".1f" if metric.fmt == "d" else metric.fmt
 
 
-def compare_columns() -> tuple[tuple[str, str, str], ...]:
-    """The comparison's metrics in its table's order: key, label, format of a mean."""
-    return tuple((m.key, m.column or m.short or m.key, mean_fmt(m)) for m in METRICS if m.compare)
+def compare_columns(group: str = "main") -> tuple[tuple[str, str, str], ...]:
+    """The metrics of one of the comparison's tables in its order: key, label, format of a mean."""
+    return tuple((m.key, m.column or m.short or m.key, mean_fmt(m)) for m in METRICS if m.compare and m.group == group)
 
 
 def plot_label(key: str) -> str:

@@ -52,6 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="K",
         help="choose the best T_v on K other seeds (default 0: on the same seeds, optimistic)",
     )
+    parser.add_argument("--ramp-demands", metavar="LIST", help="compare at each of these ramp demands [veh/h] "
+                        "(a folder ramp<d>/ each) and write demands.md/.csv/.png across them")  # fmt: skip
     parser.add_argument("--keep-runs", action="store_true", help="keep every file of the first seed's run of each case")
     parser.add_argument("--fcd", action="store_true", help="with --keep-runs: SUMO FCD of the ramp and merge edges")
     add_executor_options(parser, "output folder (default compare/)", jobs_help="parallel runs (default 1)")
@@ -71,11 +73,26 @@ def _comparison(args: argparse.Namespace) -> Comparison:
     return Comparison(base, args.seeds, args.base_seed, grid, sumo, args.select_seeds, args.keep_runs, args.fcd)
 
 
+def _demands(comparison: Comparison, args: argparse.Namespace, out: Path) -> int:
+    from sumo_hov.experiments.compare import parse_list
+    from sumo_hov.experiments.compare_demands import demand_comparisons, run_demands
+
+    demands = parse_list(args.ramp_demands, "--ramp-demands")
+    demand_comparisons(comparison, demands)  # checked before anything runs
+    check_out(out)
+    text, _ = run_demands(comparison, demands, out, **executor_kwargs(args), progress=sys.stderr.isatty())
+    print(text, end="")
+    print(f"compare: {len(set(demands))} ramp demands in {out}; demands.md, demands.csv, demands.png")
+    return 0
+
+
 def execute(args: argparse.Namespace) -> int:
     from sumo_hov.experiments.compare import run_comparison
 
     comparison = _comparison(args)
     out = out_folder(args, Path("compare"))
+    if args.ramp_demands:
+        return _demands(comparison, args, out)
     check_out(out)
     _, text, results = run_comparison(comparison, out, **executor_kwargs(args), progress=sys.stderr.isatty())
     print(text, end="")

@@ -34,6 +34,7 @@ from sumo_hov.analysis.trajectory_files import fcd_options, write_sumo_sites
 from sumo_hov.experiments import baseline
 from sumo_hov.experiments.compare_tables import write_outputs
 from sumo_hov.experiments.comparison import DEFAULT_GRID, DEFAULT_SUMO, Case, Comparison, case_run_id, parse_list
+from sumo_hov.experiments.delay_totals import WRITE_UNFINISHED, delay_totals
 from sumo_hov.experiments.execute import claimed, executor_for, expected_run_s, recorded, run_rows
 from sumo_hov.experiments.runner import COLLISIONS, TRIPINFO, drop_files, run_scenario
 from sumo_hov.files import RunFolder
@@ -43,7 +44,7 @@ from sumo_hov.scenario.demand import platoon_schedule, ramp_arrivals, streams
 from sumo_hov.scenario.ids import MAIN_PREFIX, RAMP_PREFIX
 from sumo_hov.scenario.network import NetworkSpec, merge_site
 from sumo_hov.sumo.outputs import count_collisions, read_trips, sumo_statistics
-from sumo_hov.sumo.session import Session
+from sumo_hov.sumo.session import Session, sumo_version
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -108,11 +109,13 @@ def common_metrics(scenario: Scenario, out: Path, accounting: LaneAccounting) ->
         **accounting.metrics(t_max),
         "acc_sq": accounting.seen.acc_sq,
         "dec_sq": accounting.seen.dec_sq,
+        **delay_totals(scenario, out / TRIPINFO),
+        "sumo_version": sumo_version(),
     }
 
 
 def _sumo_args(out: Path) -> list[str]:
-    return ["--statistic-output", str(out / STATISTICS)]
+    return ["--statistic-output", str(out / STATISTICS), *WRITE_UNFINISHED]
 
 
 def _sumo_fcd(scenario: Scenario, out: Path) -> list[str]:

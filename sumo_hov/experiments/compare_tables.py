@@ -26,6 +26,14 @@ if TYPE_CHECKING:
 RESULTS, TABLE, FIGURE = "results.parquet", "table.parquet", "compare"
 COLUMNS = compare_columns()
 """The compared metrics: key, label, format of a mean over seeds (docs/BASELINES.md defines each)."""
+GROUPS = {
+    "main": ("", True),
+    "totals": ("Totals over every vehicle due by T_max (censored by nothing; docs/BASELINES.md)", True),
+    "balance": ("Vehicle balance at T_max (mean over the seeds): scheduled = arrived + running + removed + waiting",
+                False),
+}  # fmt: skip
+"""The comparison's tables: title, whether its paired differences are shown."""
+ALL_COLUMNS = tuple(column for group in GROUPS for column in compare_columns(group))
 CHOSEN_ON = "trip_delay_s"
 """The metric the best T_v of the grid is chosen on."""
 PANELS = (CHOSEN_ON, "a_tot", "d_tot", "merge_rate_per_s", "ramp_delay_s", "collisions")
@@ -75,7 +83,9 @@ def summary_table(results: pd.DataFrame, reference: str) -> pd.DataFrame:
     rows = []
     for case, group in ev.groupby("case", sort=False):
         g = group.set_index("seed")
-        for key, _, _ in COLUMNS:
+        for key, _, _ in ALL_COLUMNS:
+            if key not in g:
+                continue
             mean, sd, half, n = interval(pd.to_numeric(g[key], errors="coerce").tolist())
             paired = pd.to_numeric(g[key], errors="coerce") - pd.to_numeric(ref[key], errors="coerce")
             d_mean, _, d_half, d_n = interval(paired.dropna().tolist())
@@ -86,35 +96,45 @@ def summary_table(results: pd.DataFrame, reference: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _cell(mean: float, half: float, fmt: str) -> str:
+def cell(mean: float, half: float, fmt: str) -> str:
     if not math.isfinite(mean):
         return "n/a"
     return format(mean, fmt) + ("" if not math.isfinite(half) else f" ± {format(half, fmt)}")
 
 
-def markdown(table: pd.DataFrame, comparison: Comparison, best: float, reference: str) -> str:
-    """The table (mean ± 95% half-width) and the paired differences to the reference case."""
-    labels = {key: (label, fmt) for key, label, fmt in COLUMNS}
-    best_case = f"hov_tv{best:g}"
-    biased = "the same seeds (optimistic)" if not comparison.select_seeds else f"{comparison.select_seeds} other seeds"
-    head = "| case | " + " | ".join(labels[k][0] for k, _, _ in COLUMNS) + " |"
-    chosen = f"{best:g} s (`{best_case}`), chosen on {biased}" if math.isfinite(best) else "none (no run finished)"
-    lines = [f"{comparison.seeds} seeds x {comparison.base.run.duration:g} s; mean ± 95% half-width over the seeds; "
-             f"best T_v of the grid = {chosen}.", "", head,
-             "|---" * (len(COLUMNS) + 1) + "|"]  # fmt: skip
+def _rows(table: pd.DataFrame, columns: tuple, paired: bool, skip: str = "", best_case: str = "") -> list[str]:
+    """One Markdown table: a row per case, its means (or paired differences) ± 95% half-widths."""
+    value, half = ("diff_mean", "diff_ci95") if paired else ("mean", "ci95")
+    lines = ["| case | " + " | ".join(label for _, label, _ in columns) + " |", "|---" * (len(columns) + 1) + "|"]
     for case, group in table.groupby("case", sort=False):
-        g = group.set_index("metric")
-        name = f"**{case}** (best)" if case == best_case else case
-        cells = [_cell(g.loc[k, "mean"], g.loc[k, "ci95"], labels[k][1]) for k, _, _ in COLUMNS]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", f"Paired differences to `{reference}` (same seeds; mean ± 95% half-width):", "", head,
-              "|---" * (len(COLUMNS) + 1) + "|"]  # fmt: skip
-    for case, group in table.groupby("case", sort=False):
-        if case == reference:
+        if case == skip:
             continue
         g = group.set_index("metric")
-        cells = [_cell(g.loc[k, "diff_mean"], g.loc[k, "diff_ci95"], labels[k][1]) for k, _, _ in COLUMNS]
-        lines.append(f"| {case} | " + " | ".join(cells) + " |")
+        name = f"**{case}** (best)" if case == best_case else case
+        cells = [cell(g.loc[k, value], g.loc[k, half], fmt) if k in g.index else "n/a" for k, _, fmt in columns]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def versions(results: pd.DataFrame) -> str:
+    """The SUMO versions that made the runs (every row records its own)."""
+    found = sorted({str(v) for v in results.get("sumo_version", []) if isinstance(v, str) and v})
+    return ", ".join(found) or "not recorded"
+
+
+def markdown(table: pd.DataFrame, comparison: Comparison, best: float, reference: str, sumo: str = "") -> str:
+    """The tables (mean ± 95% half-width) and the paired differences to the reference case."""
+    best_case = f"hov_tv{best:g}"
+    biased = "the same seeds (optimistic)" if not comparison.select_seeds else f"{comparison.select_seeds} other seeds"
+    chosen = f"{best:g} s (`{best_case}`), chosen on {biased}" if math.isfinite(best) else "none (no run finished)"
+    lines = [f"{comparison.seeds} seeds x {comparison.base.run.duration:g} s, SUMO {sumo or 'version not recorded'}; "
+             f"mean ± 95% half-width (Student t) over the seeds; best T_v of the grid = {chosen}."]  # fmt: skip
+    for group, (title, paired) in GROUPS.items():
+        columns = compare_columns(group)
+        lines += ["", *([f"**{title}**", ""] if title else []), *_rows(table, columns, False, best_case=best_case)]
+        if paired:
+            lines += ["", f"Paired differences to `{reference}` (same seeds; mean ± 95% half-width):", "",
+                      *_rows(table, columns, True, skip=reference)]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -159,7 +179,7 @@ def write_outputs(
     table["best"] = table["case"] == f"hov_tv{best:g}"
     for frame, name in ((results, RESULTS), (table, TABLE)):
         write_frame(frame, out / name)
-    text = markdown(table, comparison, best, reference)
+    text = markdown(table, comparison, best, reference, versions(results))
     write_text_atomic(out / "table.md", text)
     plot(table, out, best)
     kept = results[(results["role"] == "evaluation") & (results["seed_index"] == 0)] if comparison.keep_runs else None

@@ -35,6 +35,13 @@ class Geometry(Validated):
     )
     general_lanes: int = param(2, "general-purpose lanes beside the AV lane", "", lo=0, hi=8)
     general_speed: float = param(33.33, "speed limit of the general lanes", "m/s", lo=1.0, hi=70.0)
+    ramp_side: str = param(
+        "left",
+        "side of the AV lane the ramp's acceleration lane joins: left = the AV lane is the leftmost mainline lane "
+        "(as HOV lanes usually are); right = the AV lane is the rightmost, so SUMO's rule against overtaking on "
+        "the right never holds its vehicles back beside a slow ramp vehicle",
+        choices=("left", "right"), neutral=True,
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -8,8 +8,11 @@ starts)::
     down   [L, L + Dn]   general lanes, AV lane G
     ramp   [x_g - e, 0]  one lane feeding the acceleration lane; hold point x_g on it
 
-The ramp joins on the left of the AV lane (the AV lane is the leftmost mainline lane,
-as HOV lanes usually are). The network is built without internal junction lanes, so a
+By default (``geometry.ramp_side = "left"``) the ramp joins on the left of the AV lane (the
+AV lane is the leftmost mainline lane, as HOV lanes usually are). With ``"right"`` the lanes
+are mirrored: the AV lane is lane 0 on ``up`` and ``down`` and lane 1 on ``merge``, the
+acceleration lane lane 0, the general lanes left of the AV lane; the controller sees the same
+site either way (its lanes by ID). The network is built without internal junction lanes, so a
 vehicle's x is its lane position plus its edge's offset, exactly. Lane permissions
 admit only the AV class on the AV lane, the ramp and the acceleration lane; the
 general lanes admit every road class except AVs.
@@ -42,14 +45,28 @@ class NetworkSpec:
     geometry: Geometry
 
     @property
+    def right(self) -> bool:
+        """The ramp joins on the right of the AV lane (``geometry.ramp_side``)."""
+        return self.geometry.ramp_side == "right"
+
+    @property
     def av_lane(self) -> int:
-        """Index of the AV lane on the mainline edges."""
-        return self.geometry.general_lanes
+        """Index of the AV lane on the edges ``up`` and ``down``."""
+        return 0 if self.right else self.geometry.general_lanes
+
+    @property
+    def merge_av_lane(self) -> int:
+        """Index of the AV lane on the edge ``merge`` (beside the acceleration lane)."""
+        return 1 if self.right else self.geometry.general_lanes
 
     @property
     def accel_lane(self) -> int:
         """Index of the acceleration lane (merge region) on the merge edge."""
-        return self.geometry.general_lanes + 1
+        return 0 if self.right else self.geometry.general_lanes + 1
+
+    def lane_index(self, edge: str) -> int:
+        """Index of the AV lane on a mainline edge."""
+        return self.merge_av_lane if edge == MERGE else self.av_lane
 
     @property
     def ramp_length(self) -> float:
@@ -82,7 +99,7 @@ def _fmt(value: float) -> str:
 
 def nodes_xml(spec: NetworkSpec) -> str:
     g = spec.geometry
-    ramp_y = 3.2 * (g.general_lanes + 1) + 30.0
+    ramp_y = (3.2 * (g.general_lanes + 1) + 30.0) * (-1.0 if spec.right else 1.0)
     nodes = [
         ("main_start", -g.upstream_length, 0.0),
         ("merge_start", 0.0, 0.0),
@@ -94,9 +111,10 @@ def nodes_xml(spec: NetworkSpec) -> str:
     return plain_element("nodes", rows)
 
 
-def _lanes(n_general: int, extra: list[str]) -> list[str]:
-    general = [f'allow="{GENERAL_CLASSES}"'] * n_general
-    return general + extra
+def _lanes(spec: NetworkSpec, extra: list[str]) -> list[str]:
+    """An edge's lanes from its rightmost: the general lanes and the AV lane(s) on their side."""
+    general = [f'allow="{GENERAL_CLASSES}"'] * spec.geometry.general_lanes
+    return extra[::-1] + general if spec.right else general + extra
 
 
 def edges_xml(spec: NetworkSpec) -> str:
@@ -104,9 +122,9 @@ def edges_xml(spec: NetworkSpec) -> str:
     lengths = spec.edge_lengths()
     av = f'allow="{AV_CLASS}" speed="{_fmt(LANE_SPEED)}"'
     edges = {
-        UP: ("main_start", "merge_start", _lanes(g.general_lanes, [av])),
-        MERGE: ("merge_start", "merge_end", _lanes(g.general_lanes, [av, av])),
-        DOWN: ("merge_end", "main_end", _lanes(g.general_lanes, [av])),
+        UP: ("main_start", "merge_start", _lanes(spec, [av])),
+        MERGE: ("merge_start", "merge_end", _lanes(spec, [av, av])),
+        DOWN: ("merge_end", "main_end", _lanes(spec, [av])),
         RAMP: ("ramp_start", "merge_start", [av]),
     }
     rows = []
@@ -121,10 +139,10 @@ def edges_xml(spec: NetworkSpec) -> str:
 
 
 def connections_xml(spec: NetworkSpec) -> str:
-    rows = []
-    for i in range(spec.av_lane + 1):
-        rows.append(f'    <connection from="{UP}" to="{MERGE}" fromLane="{i}" toLane="{i}"/>')
-        rows.append(f'    <connection from="{MERGE}" to="{DOWN}" fromLane="{i}" toLane="{i}"/>')
+    rows, shift = [], 1 if spec.right else 0
+    for i in range(spec.geometry.general_lanes + 1):
+        rows.append(f'    <connection from="{UP}" to="{MERGE}" fromLane="{i}" toLane="{i + shift}"/>')
+        rows.append(f'    <connection from="{MERGE}" to="{DOWN}" fromLane="{i + shift}" toLane="{i}"/>')
     rows.append(f'    <connection from="{RAMP}" to="{MERGE}" fromLane="0" toLane="{spec.accel_lane}"/>')
     return plain_element("connections", rows)
 
@@ -165,10 +183,10 @@ def merge_site(spec: NetworkSpec, name: str = "ramp") -> MergeSite:
     accel = f"{MERGE}_{spec.accel_lane}"
     return MergeSite(
         name=name,
-        av_lanes={f"{e}_{spec.av_lane}": offsets[e] for e in (UP, MERGE, DOWN)},
+        av_lanes={f"{e}_{spec.lane_index(e)}": offsets[e] for e in (UP, MERGE, DOWN)},
         s0=0.0,
         ramp_lanes={f"{RAMP}_0": offsets[RAMP], accel: offsets[MERGE]},
-        accel_lanes={accel: spec.av_lane},
+        accel_lanes={accel: spec.merge_av_lane},
         merge_length=spec.geometry.merge_length,
         hold_x=spec.geometry.hold_x,
         hold_lane=f"{RAMP}_0",

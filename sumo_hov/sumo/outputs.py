@@ -32,11 +32,18 @@ class Trips:
     """SUMO's depart time per trip [s] (NaN where the file has none)."""
     removed: np.ndarray
     """Whether the trip ended before its destination (SUMO's ``vaporized``: removed)."""
+    running: np.ndarray | None = None
+    """Whether the vehicle was still on its way at the end (``arrival="-1"``: written only with
+    ``--tripinfo-output.write-unfinished``, timeLoss then up to the end); None: none was."""
+
+    def __post_init__(self) -> None:
+        if self.running is None:
+            object.__setattr__(self, "running", np.zeros(len(self.ids), dtype=bool))
 
     def completed(self) -> Trips:
         """The trips that ended at their destination."""
-        keep = ~self.removed
-        fields = (self.time_loss, self.step_delay, self.depart_delay, self.depart, self.removed)
+        keep = ~self.removed & ~self.running
+        fields = (self.time_loss, self.step_delay, self.depart_delay, self.depart, self.removed, self.running)
         return Trips([vid for vid, k in zip(self.ids, keep, strict=True) if k], *(a[keep] for a in fields))
 
     def records(self) -> list[tuple[str, float, float, float]]:
@@ -47,7 +54,7 @@ class Trips:
 
 def read_trips(path: Path, prefix: str, v_max: float) -> Trips:
     """Parse the trips of vehicles whose ID starts with ``prefix``."""
-    ids, loss, delay, depart_delay, depart, removed = [], [], [], [], [], []
+    ids, loss, delay, depart_delay, depart, removed, running = [], [], [], [], [], [], []
     for _, elem in ET.iterparse(path, events=("end",)):
         if elem.tag != "tripinfo":
             continue
@@ -57,10 +64,11 @@ def read_trips(path: Path, prefix: str, v_max: float) -> Trips:
             delay.append(float(elem.get("duration")) - float(elem.get("routeLength")) / v_max)
             depart_delay.append(float(elem.get("departDelay")))
             depart.append(float(elem.get("depart", "nan")))
-            removed.append(bool(elem.get("vaporized")))
+            running.append(float(elem.get("arrival", "0")) < 0)  # vaporized "end" or "" then
+            removed.append(bool(elem.get("vaporized")) and not running[-1])
         elem.clear()
     arrays = (np.asarray(loss), np.asarray(delay), np.asarray(depart_delay), np.asarray(depart))
-    return Trips(ids, *arrays, np.asarray(removed, dtype=bool))
+    return Trips(ids, *arrays, np.asarray(removed, dtype=bool), np.asarray(running, dtype=bool))
 
 
 def count_collisions(path: Path) -> int:
@@ -96,12 +104,15 @@ SUMS = ("trips", "total_time_loss_s", "total_depart_delay_s", *(key for key, _ i
 
 def _trip_sums(path: Path, group: Callable[[str], str]) -> dict[str, dict[str, float]]:
     """Per group of vTypes: trips, summed ``timeLoss`` and ``departDelay`` and, where the emissions
-    device ran, the summed CO2, fuel and electricity (NaN where it did not)."""
+    device ran, the summed CO2, fuel and electricity (NaN where it did not). A vehicle still on
+    its way at the end (``arrival="-1"``, with write-unfinished) is not a trip."""
     sums: dict[str, dict[str, float]] = {}
     row: dict[str, float] = {}
     for event, elem in ET.iterparse(path, events=("start", "end")):
         if event == "start" and elem.tag == "tripinfo":
-            row = sums.setdefault(group(elem.get("vType", "")), dict.fromkeys(SUMS, 0.0))
+            unfinished = float(elem.get("arrival", "0")) < 0
+            row = dict.fromkeys(SUMS, 0.0) if unfinished else sums.setdefault(group(elem.get("vType", "")),
+                                                                                dict.fromkeys(SUMS, 0.0))  # fmt: skip
             row["trips"] += 1
             row["total_time_loss_s"] += float(elem.get("timeLoss"))
             row["total_depart_delay_s"] += float(elem.get("departDelay"))

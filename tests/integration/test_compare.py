@@ -9,7 +9,7 @@ import pytest
 
 from sumo_hov.experiments import compare
 from sumo_hov.experiments.compare import Comparison, run_comparison
-from sumo_hov.experiments.compare_tables import COLUMNS
+from sumo_hov.experiments.compare_tables import ALL_COLUMNS as COLUMNS
 from sumo_hov.scenario.config import Scenario
 
 CASES = ["sumo_krauss", "sumo_acc", "hov_tv0", "hov_tv2.5"]
@@ -64,7 +64,9 @@ def test_the_table_holds_every_case_and_metric_with_intervals_and_paired_differe
     _, out, table, text, _ = compared
     assert len(table) == len(CASES) * len(COLUMNS)
     assert set(table["metric"]) == {key for key, _, _ in COLUMNS}
-    assert (table["n"] == 2).all()
+    undefined = {"ramp_delay_veh_s", "total_delay_veh_s", "ramp_scheduled", "ramp_waiting"}  # unlimited queue
+    assert (table[~table["metric"].isin(undefined)]["n"] == 2).all()
+    assert (table[table["metric"].isin(undefined)]["n"] == 0).all()
     core = table[table["metric"].isin(["trip_delay_s", "merge_rate_per_s", "collisions"])]
     assert core["mean"].notna().all() and core["ci95"].notna().all()
     ref = table[table["case"] == "hov_tv2.5"]
@@ -121,3 +123,14 @@ def test_the_command_line_reuses_the_finished_runs_and_prints_the_table(compared
     printed = capsys.readouterr().out
     assert "| sumo_acc |" in printed and "Paired differences to `hov_tv2.5`" in printed
     assert f"compare: 8 runs in {out} (0 failed)" in printed
+
+
+def test_the_totals_count_every_scheduled_mainline_vehicle_and_the_unlimited_ramp_has_none(compared):
+    comparison, out, _, text, results = compared
+    done = results[results["status"] == "done"]
+    assert (done["main_scheduled"] == done["main_arrived"] + done["main_running"] + done["main_removed"]
+            + done["main_waiting"]).all()  # fmt: skip
+    assert (done["main_running"] > 0).all() and (done["main_delay_veh_s"] >= 0).all()
+    assert done["ramp_delay_veh_s"].isna().all() and done["total_delay_veh_s"].isna().all()
+    assert (done["sumo_version"].str.len() > 0).all()
+    assert f"SUMO {done['sumo_version'].iloc[0]};" in text and "Vehicle balance at T_max" in text

@@ -118,6 +118,21 @@ def test_libsumo_and_traci_give_identical_metrics(tmp_path):
     assert (tmp_path / "lib" / EVENTS).read_text() == (tmp_path / "traci" / EVENTS).read_text()
 
 
+@pytest.mark.parametrize("values", [{"t_v": 0.0, "ramp_veh_per_h": 600.0}, {"background_veh_per_h": 1500.0}])
+def test_the_ramp_on_the_right_of_the_av_lane_gives_the_same_run_as_on_the_left(tmp_path, values):
+    """geometry.ramp_side mirrors the lanes only: the controller drives the same site (its lanes
+    by ID), so every metric, event and trip is the same, with merges under Eq. 13 and
+    Appendix A (T_v = 0) and with general traffic beside the AV lane."""
+    base = Scenario().with_values({"duration": 400.0, "seed": 5, **values})
+    left = run_scenario(base, tmp_path / "left")
+    right = run_scenario(base.with_values({"ramp_side": "right"}), tmp_path / "right")
+    assert left["merges"] > 10 and left["collisions"] == 0
+    assert comparable(left) == comparable(right)
+    assert (tmp_path / "left" / EVENTS).read_text() == (tmp_path / "right" / EVENTS).read_text()
+    trips = [read_trips(tmp_path / side / TRIPINFO, MAIN_PREFIX, base.model.v_max) for side in ("left", "right")]
+    assert trips[0].ids == trips[1].ids and np.array_equal(trips[0].time_loss, trips[1].time_loss)
+
+
 def test_doubling_the_downstream_length_leaves_every_vehicles_delay_unchanged(tmp_path):
     """Disturbed vehicles are back at v_max before they leave: their delay is final."""
     base = Scenario().with_values({"duration": 400.0, "seed": 3})
