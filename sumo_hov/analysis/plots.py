@@ -251,5 +251,6 @@ def summary_markdown(folder: Path) -> str:
                 text += f" ± {format(half, fmt)}"
             cells.append(text)
         lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Mean ± 95% half-width (Student t) over the seeds; counts are means per run."]
     note = sf.partial_note()
     return "\n".join(lines) + "\n" + (f"\n_{note}_\n" if note else "")

@@ -105,7 +105,8 @@ def convergence_markdown(table: pd.DataFrame, ok: bool) -> str:
             f"| {r['t_v']:g} | {r['from_step_s']:g} → {r['to_step_s']:g} | {int(r['n'])} | " + " | ".join(cells) + " |"
         )
     lines.append("")
-    lines.append(f"Criteria {'hold' if ok else 'FAIL'}: paired mean change within the limit in brackets.")
+    lines.append(f"Criteria {'hold' if ok else 'FAIL'}: paired mean change within the limit in brackets; "
+                 "± is the standard error of the paired mean.")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -141,4 +142,5 @@ def ablation_markdown(table: pd.DataFrame) -> str:
             for m in ("appendix_a_brakings", "failed_merges")
         ]
         lines.append(f"| {r['variant']} | {r['t_v']:g} | {int(r['n'])} | " + " | ".join(rel + absolute) + " |")
+    lines += ["", "Relative paired effect against the default; ± is the standard error of the paired mean."]
     return "\n".join(lines) + "\n"

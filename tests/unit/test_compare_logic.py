@@ -308,9 +308,11 @@ def test_the_comparisons_trip_delay_is_a_metric_of_its_own_beside_t_ave():
 
 def test_the_comparisons_table_and_figure_draw_their_metrics_from_the_registry():
     from sumo_hov.analysis.registry import BY_KEY, keys
-    from sumo_hov.experiments.compare_tables import LOG_SCALE, PANELS
+    from sumo_hov.experiments.compare_tables import ALL_COLUMNS, GROUPS, LOG_SCALE, PANELS
 
-    assert [key for key, _, _ in COLUMNS] == list(keys("compare"))
+    assert [key for key, _, _ in ALL_COLUMNS] == list(keys("compare"))
+    assert [key for key, _, _ in COLUMNS] == [k for k in keys("compare") if BY_KEY[k].group == "main"]
+    assert {BY_KEY[k].group for k in keys("compare")} == set(GROUPS)
     assert set(PANELS) <= set(keys("compare")) and set(LOG_SCALE) <= set(PANELS)
     labels = {key: label for key, label, _ in COLUMNS}
     assert labels["failed_merges"] == "failed merges" and labels["a_tot"] == BY_KEY["a_tot"].short
