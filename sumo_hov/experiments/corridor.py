@@ -12,6 +12,7 @@ trip delays per vType.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import shutil
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
@@ -52,6 +53,19 @@ class SumoConfig:
         """The route and additional files the configuration names (where its vTypes are)."""
         return [path for _, path in _named_files(self.path, self.options, ("route-files", "additional-files"))]
 
+    def digest(self) -> str:
+        """A hash of the configuration's contents and of every network, route and additional file
+        it names: an edited file makes another run, whatever its path."""
+        named = [path for _, path in _named_files(self.path, self.options, INPUTS)]
+        sha = hashlib.sha256()
+        for path in (self.path, *named):
+            sha.update(path.read_bytes())
+        return sha.hexdigest()[:16]
+
+
+INPUTS = ("net-file", "route-files", "additional-files")
+"""The configuration's options that name its input files."""
+
 
 def _named_files(cfg: Path, options: dict[str, str], keys: tuple[str, ...]) -> list[tuple[str, Path]]:
     """(option, file) for every file the options ``keys`` of the configuration ``cfg`` name."""
@@ -71,7 +85,7 @@ def read_sumocfg(path: str | Path) -> SumoConfig:
     options = {elem.tag: elem.get("value", "") for elem in root.iter() if elem.get("value") is not None}
     if "net-file" not in options:
         raise ConfigError(f"{path}: names no net-file")
-    for key, named in _named_files(path, options, ("net-file", "route-files", "additional-files")):
+    for key, named in _named_files(path, options, INPUTS):
         if not named.is_file():
             raise ConfigError(f"{path}: {key} {str(named)!r} does not exist")
     return SumoConfig(path, path.parent / options["net-file"], options)

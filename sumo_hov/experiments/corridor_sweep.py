@@ -25,6 +25,7 @@ sweep's metric columns (t_ave from the mainline AVs' trips) and the corridor's o
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -60,8 +61,14 @@ class CorridorBase:
     emissions: bool = True
 
     def identity(self) -> dict[str, Any]:
-        """What makes a run of this corridor the same run (the configuration by its path)."""
-        return dataclasses.asdict(self)
+        """What makes a run of this corridor the same run: the settings and the contents of the
+        configuration and its input files (an edited route file is another corridor)."""
+        return {**dataclasses.asdict(self), "inputs": self.inputs}
+
+    @functools.cached_property
+    def inputs(self) -> str:
+        """The hash of the configuration's and its input files' contents (read once)."""
+        return read_sumocfg(self.sumocfg).digest()
 
 
 def corridor_base(table: Any, sweep_file: Path) -> CorridorBase:
