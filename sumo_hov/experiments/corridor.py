@@ -97,13 +97,14 @@ def sumo_args(
     """SUMO's options for the run (after ``-c``) and what they add or change: option -> (the
     configuration's value or None, the run's). An ``output-prefix`` of the configuration is
     cleared (it would move the outputs the run reads); ``emissions`` puts SUMO's emissions
-    device (its default model) on every vehicle."""
+    device (its default model) on every vehicle, with the fuel by mass."""
     wanted = {**NEEDED, "tripinfo-output": str(folder / folder.TRIPINFO), "seed": str(seed),
               "collision-output": str(folder / folder.COLLISIONS)}  # fmt: skip
     if cfg.options.get("output-prefix"):
         wanted["output-prefix"] = ""
     if emissions:
         wanted[EMISSIONS_OPTIONS[0].removeprefix("--")] = EMISSIONS_OPTIONS[1]
+        wanted["emissions.volumetric-fuel"] = "false"  # fuel in mg, as the trip tables read it (not ml)
     if "step-length" not in cfg.options:
         wanted["step-length"] = "0.1"
     changes = {key: (cfg.options.get(key), value) for key, value in wanted.items() if cfg.options.get(key) != value}

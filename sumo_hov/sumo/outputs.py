@@ -8,11 +8,13 @@
 
 from __future__ import annotations
 
+import gzip
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -143,12 +145,24 @@ def delays_by_type(path: Path, classes: dict[str, str] | None = None) -> dict[st
     return table
 
 
+DEFAULT_VTYPES = {
+    "DEFAULT_VEHTYPE": "passenger", "DEFAULT_BIKETYPE": "bicycle", "DEFAULT_PEDTYPE": "pedestrian",
+    "DEFAULT_TAXITYPE": "taxi", "DEFAULT_RAILTYPE": "rail", "DEFAULT_CONTAINERTYPE": "ignoring",
+}  # fmt: skip
+"""SUMO's built-in vTypes and their vClasses (a vehicle of a built-in type names no vType)."""
+
+
+def _open(path: Path) -> Any:
+    """A route or additional file to parse, gzip-compressed (``.gz``, as SUMO reads them) or not."""
+    return gzip.open(path, "rb") if Path(path).suffix == ".gz" else path
+
+
 def vtype_classes(paths: Iterable[Path]) -> dict[str, str]:
     """vType -> vClass of every ``<vType>`` in the route and additional files ``paths`` (SUMO's
     default vClass ``passenger`` where a vType names none)."""
-    classes = {"DEFAULT_VEHTYPE": "passenger"}
+    classes = dict(DEFAULT_VTYPES)
     for path in paths:
-        for _, elem in ET.iterparse(path, events=("end",)):
+        for _, elem in ET.iterparse(_open(path), events=("end",)):
             if elem.tag == "vType":
                 classes[elem.get("id", "")] = elem.get("vClass", "passenger")
     return classes

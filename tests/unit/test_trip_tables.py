@@ -57,3 +57,21 @@ def test_without_the_emissions_device_on_every_trip_no_emission_figures_are_clai
     tripinfo.write_text("<tripinfos>\n" + _trip("a0", "av", 1.0, 0.0, EMIT.format(co2=1, fuel=1, el=0))
                         + _trip("a1", "av", 1.0, 0.0) + "</tripinfos>\n")  # fmt: skip
     assert "co2_kg" not in delays_by_type(tripinfo)["av"] and delays_by_type(tripinfo)["av"]["trips"] == 2
+
+
+def test_gzipped_route_files_are_read_and_sumos_built_in_types_keep_their_classes(tmp_path):
+    import gzip
+
+    routes = tmp_path / "r.rou.xml.gz"
+    with gzip.open(routes, "wt") as fh:
+        fh.write('<routes><vType id="bus" vClass="bus"/></routes>')
+    classes = vtype_classes([routes])
+    assert classes["bus"] == "bus"
+    assert classes["DEFAULT_BIKETYPE"] == "bicycle" and classes["DEFAULT_VEHTYPE"] == "passenger"
+
+
+def test_a_vehicle_still_on_its_way_at_the_end_is_not_a_trip(tmp_path):
+    tripinfo = tmp_path / "tripinfo.xml"
+    unfinished = _trip("a1", "av", 7.0, 0.0).replace('vaporized=""', 'arrival="-1.00" vaporized="end"')
+    tripinfo.write_text("<tripinfos>\n" + _trip("a0", "av", 1.0, 0.0) + unfinished + "</tripinfos>\n")
+    assert delays_by_type(tripinfo)["av"]["trips"] == 1 and delays_by_type(tripinfo)["av"]["total_time_loss_s"] == 1.0
