@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 from pathlib import Path
 
 from sumo_hov.cli.av_lane import add_av_lane_options, add_site_options, av_lanes_of
-from sumo_hov.cli.options import add_emissions_option, add_set_option, check_out, out_folder
-from sumo_hov.model.params import ConfigError, ModelParams
+from sumo_hov.cli.options import add_emissions_option, add_set_option, check_out, model_params, out_folder
+from sumo_hov.model.params import ConfigError
 
 HELP = "run your own .sumocfg with the controller at every site"
 DESCRIPTION = (
@@ -38,20 +37,6 @@ def add_arguments(corridor: argparse.ArgumentParser) -> None:
     add_emissions_option(corridor)
     corridor.add_argument("--out", help="output folder (default: runs/corridor-<time>-seed<N>)")
     corridor.add_argument("--json", action="store_true", help="print the result as one JSON object")
-
-
-def model_params(assignments: list[str]) -> ModelParams:
-    """The model's parameters with the ``--set`` overrides; only [model] keys apply to a corridor."""
-    from sumo_hov.scenario.config import parse_assignment, resolve_key
-
-    values = {}
-    for item in assignments:
-        key, value = parse_assignment(item)
-        section, name = resolve_key(key)
-        if section != "model":
-            raise ConfigError(f"--set {key}: a corridor takes model keys only (the rest is your configuration's)")
-        values[name] = value
-    return dataclasses.replace(ModelParams(), **values)
 
 
 def execute(args: argparse.Namespace) -> int:

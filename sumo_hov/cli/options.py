@@ -5,12 +5,13 @@ command that runs many runs (sweep, reproduce, optimise, compare) and the check 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from sumo_hov.model.params import ConfigError
+from sumo_hov.model.params import ConfigError, ModelParams
 from sumo_hov.scenario.config import Scenario, load_scenario, parse_assignment
 
 JOBS_HELP = "parallel runs (default: all cores)"
@@ -124,3 +125,17 @@ def add_emissions_option(parser: argparse.ArgumentParser) -> None:
     and vClass in result.json; it made SUMO 40-80% slower on the default scenario)."""
     parser.add_argument("--no-emissions", dest="emissions", action="store_false",
                         help="without SUMO's emissions device (no CO2, fuel, electricity; faster)")  # fmt: skip
+
+
+def model_params(assignments: list[str]) -> ModelParams:
+    """The model's parameters with the ``--set`` overrides; only [model] keys apply to a corridor."""
+    from sumo_hov.scenario.config import resolve_key
+
+    values = {}
+    for item in assignments:
+        key, value = parse_assignment(item)
+        section, name = resolve_key(key)
+        if section != "model":
+            raise ConfigError(f"--set {key}: takes model keys only (the rest is your configuration's)")
+        values[name] = value
+    return dataclasses.replace(ModelParams(), **values)

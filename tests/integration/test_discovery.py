@@ -147,6 +147,19 @@ def test_describe_prints_the_resolved_geometry_and_warns_of_the_limit_that_binds
     assert describe(resolved, corridor["left"]) == text
 
 
+def test_the_sites_command_warns_for_the_model_values_given_with_set(corridor, capsys):
+    from sumo_hov.cli.app import main
+
+    av = corridor_net.lane_ids("left")["av_lanes"]
+    argv = ["sites", str(corridor["left"]), "--av-lanes", ",".join(av)]
+    assert main(argv) == 0
+    assert "warning: the ramp's speed limits bind" in capsys.readouterr().out
+    assert main([*argv, "--set", "v_max=15"]) == 0
+    assert "warning" not in capsys.readouterr().out
+    assert main([*argv, "--set", "run.seed=3"]) == 2
+    assert "takes model keys only" in capsys.readouterr().err
+
+
 def test_a_given_merge_length_must_fit(corridor):
     av = corridor_net.lane_ids("left")["av_lanes"]
     west, east = find_sites(corridor["left"], av, merge_length={"onramp_west": 450.0})
