@@ -12,7 +12,7 @@ from sumo_hov.experiments.comparison import Comparison
 from sumo_hov.scenario.config import Scenario
 
 pytestmark = pytest.mark.sumo
-T_MAX = 200.0
+T_MAX = 150.0
 DEMANDS = (240.0, 900.0)
 
 

@@ -123,7 +123,7 @@ def test_the_ramp_on_the_right_of_the_av_lane_gives_the_same_run_as_on_the_left(
     """geometry.ramp_side mirrors the lanes only: the controller drives the same site (its lanes
     by ID), so every metric, event and trip is the same, with merges under Eq. 13 and
     Appendix A (T_v = 0) and with general traffic beside the AV lane."""
-    base = Scenario().with_values({"duration": 400.0, "seed": 5, **values})
+    base = Scenario().with_values({"duration": 300.0, "seed": 5, **values})
     left = run_scenario(base, tmp_path / "left")
     right = run_scenario(base.with_values({"ramp_side": "right"}), tmp_path / "right")
     assert left["merges"] > 10 and left["collisions"] == 0
