@@ -109,19 +109,18 @@ class Admission:
 
     def may_join(self, ids: tuple[str, ...]) -> bool:
         """Whether a vehicle new to the AV lane came neither by departure nor by a merge."""
-        state, departed, ramp = self._state, self._departed_types, self._ramp
-        new = [vid for vid in ids if vid not in state]
-        return any(vid not in departed and vid not in ramp for vid in new)
+        departed, ramp = self._departed_types, self._ramp
+        return any(vid not in departed and vid not in ramp for vid in set(ids).difference(self._state))
 
-    def admit(self, ids: tuple[str, ...]) -> None:
-        """Give back the vehicles that left the AV lane alive, take over those new to it (``ids``: the new line-up)."""
-        present = set(ids)
-        for vid in [vid for vid in self._state if vid not in present]:
-            self._hand_back(vid)
-        port, state, ramp, police = self._port, self._state, self._ramp, self._police
-        for vid in ids:
-            if vid in state:
-                continue
+    def admit(self, ids: tuple[str, ...], new: list[str]) -> None:
+        """Give back the vehicles that left the AV lane alive, take over those new to it (``ids``:
+        the new line-up, ``new``: its vehicles without a state, in line-up order)."""
+        state = self._state
+        if len(state) + len(new) != len(ids):  # some left it (their hand-backs are independent of order)
+            for vid in sorted(state.keys() - set(ids)):
+                self._hand_back(vid)
+        port, ramp, police = self._port, self._ramp, self._police
+        for vid in new:
             merged = vid in ramp
             if police.newcomer(vid, self._departed_types.get(vid), vid in self._foreign, merged):
                 self.joined += 1

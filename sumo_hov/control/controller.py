@@ -168,8 +168,9 @@ class HovController(ResultMethods):
         lineup = self.lineup
         ids, counts = self.changes.read(lineup.ids)
         if ids != lineup.ids:
-            self.admission.admit(ids)
-            lineup.realign(ids, self._ramp_state)
+            new = lineup.newcomers(ids)
+            self.admission.admit(ids, new)
+            lineup.realign(ids, new, self._ramp_state)
         active = (set(lineup.active) if lineup.active else _NONE) if self._skip_settled else None
         view = LaneView(lineup.ids, lineup.index, counts, self._av_offsets, self._view_getters, self.p.v_max, active)
         leaving = self.leaving

@@ -18,23 +18,28 @@ class LineUp:
         self.state: dict[str, VehicleState] = {}
         self.active: set[str] = set()
 
-    def realign(self, ids: tuple[str, ...], ramp: dict[str, VehicleState]) -> None:
-        """Carry each vehicle's state over to a new line-up (departures, merges, arrivals).
+    def newcomers(self, ids: tuple[str, ...]) -> list[str]:
+        """The vehicles of the line-up ``ids`` that have no state yet, in line-up order."""
+        new = set(ids).difference(self.state)
+        return sorted(new, key=ids.index) if len(new) > 1 else list(new)
+
+    def realign(self, ids: tuple[str, ...], new: list[str], ramp: dict[str, VehicleState]) -> None:
+        """Carry each vehicle's state over to a new line-up (departures, merges, arrivals);
+        ``new``: its :meth:`newcomers`.
 
         A vehicle new to the lane (a departure, or a merged ramp vehicle with its state from
         ``ramp``) is active; a departure starts with no acceleration, no speed commanded yet,
         and no speed seen yet (so it adds nothing to Eqs. 6-7 in its first step).
         """
         state, active = self.state, self.active
-        index = {vid: i for i, vid in enumerate(ids)}
-        for vid in [vid for vid in state if vid not in index]:  # left the AV lane
-            del state[vid]
-            active.discard(vid)
-        if len(state) < len(ids):
-            for vid in ids:
-                if vid not in state:
-                    merged = ramp.get(vid)
-                    state[vid] = merged.copy() if merged is not None else VehicleState()
-                    active.add(vid)
+        index = dict(zip(ids, range(len(ids)), strict=True))
+        if len(state) + len(new) != len(ids):  # some left the AV lane
+            for vid in state.keys() - index.keys():
+                del state[vid]
+                active.discard(vid)
+        for vid in new:
+            merged = ramp.get(vid)
+            state[vid] = merged.copy() if merged is not None else VehicleState()
+            active.add(vid)
         self.ids = ids
         self.index = index

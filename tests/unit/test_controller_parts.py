@@ -127,8 +127,9 @@ def parts(session: FakeSession, sites=None, handback_distance=300.0):
 
 def line_up(p, ids: tuple[str, ...]) -> None:
     """One step's change of the line-up, as the controller makes it."""
-    p.admission.admit(ids)
-    p.lineup.realign(ids, p.ramp)
+    new = p.lineup.newcomers(ids)
+    p.admission.admit(ids, new)
+    p.lineup.realign(ids, new, p.ramp)
 
 
 # --- admission ----------------------------------------------------------------------------
