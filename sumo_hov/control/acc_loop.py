@@ -65,6 +65,9 @@ a^d (dt - tau (1 - e^(-dt/tau)))). Whether a vehicle settles is decided on the o
 its update, so this is a threshold for speed, not for correctness."""
 
 
+_BEHIND, _AHEAD = (-1).__add__, (1).__add__  # i -> i - 1, i + 1 in C (map() over them runs no bytecode)
+
+
 def _sum(values: list[float]) -> float:
     """The sum numpy's reduction gives (the reference's order): below 8 values numpy adds them
     one after the other, as ``sum`` does (the values are squares, so no -0.0 arises); from 8 on
@@ -103,8 +106,8 @@ class AccLoop:
         self._d_prime = p.brake_factor * p.d_max
         self._demand = held_demand_of(timing.demand_dt, timing.mid_lag, p)
         self._constants = (
-            p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime, -_TOL, p.v_max + _TOL,
-            timing.dt, timing.decay, timing.gain, self._demand, -SETTLE_DEMAND,
+            -p.d_max, p.a_max, p.v_max, p.vehicle_length, self._d_prime, -_TOL, p.v_max + _TOL,
+            timing.dt, timing.decay, timing.gain, self._demand, -SETTLE_DEMAND, CREEP,
         )  # fmt: skip
         """What :meth:`run` reads of the parameters and the timing, as one tuple (one unpacking a step)."""
 
@@ -114,9 +117,9 @@ class AccLoop:
         skipping."""
         if not self.skip:
             return range(len(view.ids))
-        index = view.index
-        todo = {index[vid] for vid in view.active_ids}
-        todo.update([i - 1 for i in todo if i > 0])
+        todo = set(map(view.index.__getitem__, view.active_ids))
+        todo.update(set(map(_BEHIND, todo)))  # C-level maps: no bytecode per vehicle
+        todo.discard(-1)
         if overrides:
             todo.update(overrides)
         if braking:
@@ -129,7 +132,7 @@ class AccLoop:
         is exact, its leader's as received; None: exact)."""
         ids, state, active, n, min_gap = view.ids, lineup.state, lineup.active, len(view.ids), self.stats.min_gap
         todo, xs, vs = self._read(view, lineup, overrides, braking, n)
-        d_max, a_max, v_max, length, d_prime, v_lo, v_hi, dt, decay, gain, eq1, settle = self._constants
+        d_min, a_max, v_max, length, d_prime, v_lo, v_hi, dt, decay, gain, eq1, settle, creep = self._constants
         stats, set_speed, leaving, trace, acc, causes = self.stats, self._set_speed, self.leaving, self.trace, [], []
         for i in todo:  # inline, one loop: a call per vehicle and step would cost more than the rest of its update
             st = state[vid := ids[i]]
@@ -140,15 +143,16 @@ class AccLoop:
             st.v_seen = v
             if v < v_lo or v > v_hi:
                 stats.speed_violations += 1
-            if i + 1 < n:  # command: Eq. (1) at the middle of the step, held over it (acc.held_demand)
-                x_lead, lead = xs[i + 1], state[ids[i + 1]]
-                a_des = eq1(x_lead, vs[i + 1], lead.a, x, v, a) if seen is None else eq1(*seen.state(i + 1), x, v, a)
+            if has_lead := i + 1 < n:  # command: Eq. (1) at the middle of the step, held over it (acc.held_demand)
+                x_lead, v_lead, lead = xs[i + 1], vs[i + 1], state[ids[i + 1]]
+                a_lead = lead.a
+                a_des = eq1(x_lead, v_lead, a_lead, x, v, a) if seen is None else eq1(*seen.state(i + 1), x, v, a)
                 st.cause = lead.cause if st.cause < 0 else st.cause  # a disturbance travels upstream with its site
                 gap = (x_lead - x) - length
                 min_gap = gap if gap < min_gap else min_gap
                 if gap < 0:
                     stats.negative_gaps += 1
-                a_des = a_eq1 = min(max(a_des, -d_max), a_max)  # Eq. (3a)
+                a_des = a_eq1 = min(max(a_des, d_min), a_max)  # Eq. (3a)
             else:
                 a_des = a_eq1 = a_max  # free road: Eq. (1) is +inf, Eq. (3a) a_max
             if leaves := (leaving and vid in leaving):
@@ -158,8 +162,8 @@ class AccLoop:
                 a_des = min(a_des, overrides[i])
             if braking and i in braking:
                 a_des = -d_prime
-            if i + 1 < n and (v > vs[i + 1] + CREEP or lead.a < -d_prime):  # can d_max keep D? (decision 26)
-                a_des = self._emergency(vid, xs[i + 1] - x, v, vs[i + 1], lead.a, a, a_des)
+            if has_lead and (v > v_lead + creep or a_lead < -d_prime):  # can d_max keep D? (decision 26)
+                a_des = self._emergency(vid, x_lead - x, v, v_lead, a_lead, a, a_des)
             if trace is not None:
                 trace.av(vid, x, v, a, a_des, a_eq1, a_capped, bool(braking) and i in braking)
             v_new, st.a = vehicle_step(v, a, a_des, dt, decay, gain, v_max)  # Eqs. (2), (3b)
@@ -177,7 +181,8 @@ class AccLoop:
         """The AVs to update (:meth:`todo`), and the s and speed of them and their leaders (of ``n``)."""
         todo = self.todo(view, lineup, overrides, braking)
         reads = set(todo)
-        reads.update([i + 1 for i in todo if i + 1 < n])
+        reads.update(map(_AHEAD, todo))
+        reads.discard(n)
         xs, vs = view.read(sorted(reads))
         return todo, xs, vs
 

@@ -62,16 +62,16 @@ class LineUpChanges:
         line-up of the step before) as it is when nothing can have changed."""
         port, lanes = self._port, self._lanes
         counts = port.lane_counts(lanes)
-        entered = tuple(map(port.lane_ids, self._entry_lanes))
+        entered = tuple(map(port.lane_ids, self._entry_lanes)) if self._entry_lanes else ()
         exited = tuple(map(port.lane_ids, self._exit_lanes)) if self._exit_lanes else ()
         if (
-            self._always
-            or self.may_change
+            self.may_change
+            or sum(counts) != len(known)
+            or self._leaving
+            or self._always
             or entered != self._entered
             or exited != self._exited
-            or sum(counts) != len(known)
             or self._merging()
-            or self._leaving
         ):
             ids, counts = port.lane_vehicles(lanes)
             if ids != known and (self._leaving or self._may_join(ids)):
