@@ -49,6 +49,7 @@ from sumo_hov.model.params import Comms, ModelParams
 __all__ = ["ControlError", "HovController", "SiteLogic"]
 
 _NONE: frozenset[str] = frozenset()
+_NO_BRAKES: dict[str, int] = {}  # returned while no Appendix A episode is open: never written to
 _MERGING = Phase.MERGING  # a module constant: checked every step
 
 
@@ -90,6 +91,7 @@ class HovController(ResultMethods):
         late = self.channel is not None and self.channel.lag > 0 and comms.scope != "acc" and comms.commands == "late"
         self._commands = CommandLine(self.channel.lag) if late else None  # m's commands to b over V2V
         getters = session.getters()  # the adapter's cheapest per-step calls
+        self._refresh, self._time = session.refresh, session.time
         self._view_getters, self._set_speed = getters, getters[2]
         self.acc = AccLoop(params, self.timing, self._set_speed, self._skip_settled, session.acceleration,
                            session.emergency_decel)  # fmt: skip
@@ -142,11 +144,11 @@ class HovController(ResultMethods):
     # --- the pipeline --------------------------------------------------------------------
     def step(self) -> None:
         """Run all phases once; call after every SUMO step."""
-        self.session.refresh()
-        t = self.session.time()
+        self._refresh()
+        t = self._time()
         if self.trace is not None:
             self.trace.t = t
-        tick = round(t / self.dt) % self._every == 0  # decisions at multiples of the interval, whatever the step
+        tick = self._every == 1 or round(t / self.dt) % self._every == 0  # decisions at multiples of the interval
         self._register(t)
         view = self._read(tick)
         seen_acc = seen_merge = None  # the paper's ideal communication: the rules see what SUMO reports
@@ -230,9 +232,9 @@ class HovController(ResultMethods):
             if self._commands is not None:  # m's commands reach b over the channel, late
                 self._commands.send(round(self.session.time() / self.dt), demands, brakes)
                 demands, brakes = self._commands.overrides, self._commands.braking
-            overrides = {index[vid]: demand for vid, demand in demands.items() if vid in index}
+            overrides = {index[vid]: demand for vid, demand in demands.items() if vid in index} if demands else demands
             braking = set()
-            for b, cause in brakes.items():
+            for b, cause in brakes.items() if brakes else ():
                 if b in index:
                     braking.add(index[b])
                     self.lineup.state[b].cause = cause
@@ -248,6 +250,8 @@ class HovController(ResultMethods):
 
     def _brakes(self) -> dict[str, int]:
         """b -> the site whose Appendix A braking at d'_max holds b now."""
+        if not self._any_episode():
+            return _NO_BRAKES
         return {b: site.index for site in self.sites if site.appendix_a.episodes for b in site.braking()}
 
     def _any_episode(self) -> bool:

@@ -31,7 +31,9 @@ from sumo_hov.model.ramp_limits import (
 from sumo_hov.model.region import region_decision
 from sumo_hov.model.release import Arrival, expected_entry_speed
 
-_WAITING, _APPROACH = Phase.WAITING, Phase.APPROACH  # module constants: the per-step path avoids Enum lookups
+_PLACED, _WAITING, _APPROACH, _REGION, _MERGING, _LATE = (  # module constants: the per-step path avoids Enum lookups
+    Phase.PLACED, Phase.WAITING, Phase.APPROACH, Phase.REGION, Phase.MERGING, Phase.LATE,
+)  # fmt: skip
 _NO_COMMANDS: list[Command] = []  # returned by idle ticks: never appended to
 _APPROACH_CACHE = 4096  # steps of the approach kept per site (one approach at 0.1 s is ~105)
 
@@ -136,7 +138,7 @@ class SiteLogic:
         ``vid`` is not this site's)."""
         for att in (self.attempt, self.next_attempt):
             if att is not None and vid == att.vid:
-                att.head_at, att.phase = t, Phase.WAITING
+                att.head_at, att.phase = t, _WAITING
                 self._ramp[vid] = VehicleState(0.0, 0.0, np.nan)
                 return [SetSpeed(vid, 0.0)]
         return None
@@ -156,27 +158,27 @@ class SiteLogic:
         out: list[Command] = []
         self.appendix_a.update(t, view)
         att = self.attempt
-        if att is not None and att.phase is Phase.MERGING and att.vid in view.index:
+        if att is not None and att.phase is _MERGING and att.vid in view.index:
             self._merge_completed(view)
             att = None
         if att is None:
             att = self._place_next(t, out)
             self.read_m()  # the new head, if it is there already, is held from this step on
-        heads = (att is not None and att.phase in (Phase.PLACED, Phase.WAITING)) + (self.next_attempt is not None)
+        heads = (att is not None and (att.phase is _PLACED or att.phase is _WAITING)) + (self.next_attempt is not None)
         self.queue.sample(t, heads, self.stats)
         if self.trace is not None and self.queue.sampled:
             self.trace.queue(self.site.name, t, self.queue.length(t) + heads)
         if att is None or self.m is None:
             return out
         x_m, v_m = self.m
-        if att.phase is Phase.MERGING:
+        if att.phase is _MERGING:
             raise RuntimeError(f"SUMO did not carry out the lane change of {att.vid} into the AV lane")
-        if att.phase is Phase.WAITING:
+        if att.phase is _WAITING:
             self._try_release(t, view, att, x_m, v_m, out)
-        if att.phase is Phase.APPROACH and x_m >= 0.0:
-            att.phase = Phase.REGION
+        if att.phase is _APPROACH and x_m >= 0.0:
+            att.phase = _REGION
             self.stats.entry_speeds.append(v_m)
-        if att.phase is Phase.REGION or att.phase is Phase.LATE:
+        if att.phase is _REGION or att.phase is _LATE:
             self._region_tick(t, view, att, x_m, v_m, overrides, out)
         return out
 
@@ -186,7 +188,7 @@ class SiteLogic:
         if pair is None:
             return
         b_id, a_id = pair
-        att.phase, att.release_at, att.a, att.b, att.released = Phase.APPROACH, t, a_id, b_id, (a_id, b_id)
+        att.phase, att.release_at, att.a, att.b, att.released = _APPROACH, t, a_id, b_id, (a_id, b_id)
         self.stats.releases += 1
         self.stats.waits.append(t - att.head_at)
         self.stats.queue_times.append(t - att.queued_at)
@@ -200,7 +202,7 @@ class SiteLogic:
         to pass L unmerged is removed, or with late merges stops at L and merges from there."""
         p, site = self.p, self.site
         ahead = v_m * self.timing.dt * self.timing.every
-        if att.phase is Phase.LATE or (self.late and x_m + max(ahead, LATE_MARGIN) >= site.merge_length):
+        if att.phase is _LATE or (self.late and x_m + max(ahead, LATE_MARGIN) >= site.merge_length):
             self._late_tick(t, view, att, x_m, v_m, out)
             return
         if x_m + ahead >= site.merge_length:  # passes L before the next tick
@@ -238,8 +240,8 @@ class SiteLogic:
         """The gate is open: m changes onto the AV lane at the next step."""
         site, a_id, b_id = self.site, (view.ids[j] if j < len(view.ids) else None), (view.ids[j - 1] if j > 0 else None)
         out.append(ChangeLane(att.vid, site.accel_lanes[self.m_lane], self.timing.dt))
-        late = att.phase is Phase.LATE
-        att.phase = Phase.MERGING
+        late = att.phase is _LATE
+        att.phase = _MERGING
         self._ramp[att.vid].cause = self.index
         if self.refill == "gate" and self.queue.managed:
             # the next head is inserted by the step that carries out this lane change,
@@ -259,8 +261,8 @@ class SiteLogic:
     def _late_tick(self, t: float, view, att: Attempt, x_m: float, v_m: float, out: list[Command]) -> None:
         """Decision 25: m stops at L (at most d_max: the speed limit of 0 past L) and merges from
         there once the gate opens and the AVs behind can absorb its speed; it commands no b."""
-        if att.phase is not Phase.LATE:
-            att.phase, att.late_at = Phase.LATE, t
+        if att.phase is not _LATE:
+            att.phase, att.late_at = _LATE, t
             self.stats.late_merges += 1
             self._emit(t, "late", att.vid, x_m, v_m)
         j, att.a, att.b, x_a, v_a, x_b, v_b = self._neighbours(view, x_m)
@@ -292,7 +294,7 @@ class SiteLogic:
         if self.attempt is None:
             self.attempt, added = self.queue.next_head(t)
             out += added
-            if self.attempt is not None and self.attempt.phase is Phase.WAITING:  # found at its stop (demand)
+            if self.attempt is not None and self.attempt.phase is _WAITING:  # found at its stop (demand)
                 self._ramp[self.attempt.vid] = VehicleState(0.0, 0.0, 0.0)
         return self.attempt
 
@@ -318,7 +320,7 @@ class SiteLogic:
         for att in (self.next_attempt, self.attempt):
             if att is None:
                 continue
-            if att.phase is Phase.PLACED or att.phase is _WAITING:
+            if att.phase is _PLACED or att.phase is _WAITING:
                 out[att.vid] = Role.QUEUED
                 continue
             out.update({vid: role for vid, role in ((att.a, Role.A), (att.b, Role.B)) if vid is not None})
@@ -369,7 +371,7 @@ class SiteLogic:
         elif phase is _APPROACH:
             a_des, rule = (approach_demand(v_m, self._v_m0, p) if self.limits is None else np.nan), "approach"
         else:
-            a_des, rule = att.m_demand, "merge" if phase is Phase.MERGING else att.rule
+            a_des, rule = att.m_demand, "merge" if phase is _MERGING else att.rule
         trace.ramp(self.site.name, att.vid, x_m, v_m, a, a_des, rule)
 
     def _emit(self, t: float, kind: str, vid: str, x: float | None = None, v: float | None = None, **extra) -> None:
