@@ -169,7 +169,7 @@ class HovController(ResultMethods):
         """The line-up and the view of the AV lane; the leaving AVs; each site's m."""
         lineup = self.lineup
         ids, counts = self.changes.read(lineup.ids)
-        if ids != lineup.ids:
+        if ids is not lineup.ids and ids != lineup.ids:  # the same tuple unless re-read: no item compared
             new = lineup.newcomers(ids)
             self.admission.admit(ids, new)
             lineup.realign(ids, new, self._ramp_state)
