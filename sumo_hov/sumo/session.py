@@ -115,6 +115,9 @@ class Session:
         )
         self._by_subscription = self.backend != "libsumo"
         self._results = None
+        if raw is not None:  # libsumo's compiled getters return tuples already: called without a wrapper per step
+            self.departed, self.arrived = self._get_departed, self._get_arrived
+            self.starting_teleports = self._get_teleports
 
     @property
     def api(self):
