@@ -148,8 +148,10 @@ def finished_sweep(tmp_path_factory):
 def test_plot_and_report_read_a_sweep_with_dotted_grid_keys(finished_sweep, capsys):
     assert main(["report", str(finished_sweep)]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == 4 and lines[0].startswith("| t_v | n |")
-    assert [line.split("|")[1].strip() for line in lines[2:]] == ["1", "2"]
+    rows = [line for line in lines if line.startswith("|")]
+    assert len(rows) == 4 and rows[0].startswith("| t_v | n |")
+    assert [line.split("|")[1].strip() for line in rows[2:]] == ["1", "2"]
+    assert lines[-1] == "Mean ± 95% half-width (Student t) over the seeds; counts are means per run."
     assert main(["plot", str(finished_sweep)]) == 0
     assert any(p.suffix == ".png" for p in (finished_sweep / "figures").iterdir())
 
