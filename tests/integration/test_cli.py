@@ -132,14 +132,15 @@ def test_reproduce_works_from_a_wheel_installed_outside_the_checkout(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(root)],
                    check=True, capture_output=True)  # fmt: skip
     env_dir = tmp_path / "venv"
-    venv.EnvBuilder(with_pip=True).create(env_dir)
+    venv.EnvBuilder(with_pip=False).create(env_dir)  # the running pip installs into it (--python)
     python = env_dir / "bin" / "python"
     inner = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                            capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
     outer = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages()}
     (Path(inner) / "outer_dependencies.pth").write_text("".join(f"{d}\n" for d in sorted(outer) if Path(d).is_dir()))
     wheel = next(wheels.glob("sumo_hov-*.whl"))
-    subprocess.run([python, "-m", "pip", "install", "--no-deps", "-q", str(wheel)], check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "-q", str(wheel)],
+                   check=True, capture_output=True)  # fmt: skip
     work = tmp_path / "elsewhere"
     work.mkdir()
     where = subprocess.run([python, "-c", "import sumo_hov; print(sumo_hov.__file__)"], cwd=work,
