@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
+from functools import partial
 
 from sumo_hov.cli import compare, corridor, keys, networks, optimise, plot, report, reproduce, run, show, sites, sweep
 from sumo_hov.cli.av_lane import join_id_values
 from sumo_hov.cli.exits import exit_code
 from sumo_hov.model.params import ConfigError
+from sumo_hov.plugin import SiteWarning
 
 SUBCOMMANDS = {"run": run, "sweep": sweep, "plot": plot, "report": report, "reproduce": reproduce,
                "show": show, "keys": keys, "networks": networks, "sites": sites, "corridor": corridor,
@@ -56,10 +59,21 @@ def _dispatch(args: argparse.Namespace) -> int:
     return args.func(args)
 
 
+def _show_warning(show, message, category, filename, lineno, file=None, line=None) -> None:
+    """A :class:`SiteWarning` as one line ``sumo-hov: warning: ...`` on stderr (what it says of the
+    user's network, not where in sumo-hov it was raised); any other warning as ``show`` shows it."""
+    if issubclass(category, SiteWarning):
+        print(f"sumo-hov: warning: {message}", file=sys.stderr)
+    else:
+        show(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
     """The ``sumo-hov`` command: parse ``argv`` (default: sys.argv), run the command, return its exit code."""
     argv = join_id_values(list(sys.argv[1:] if argv is None else argv))  # SUMO IDs beginning with '-'
-    return exit_code(_dispatch, build_parser().parse_args(argv))
+    with warnings.catch_warnings():
+        warnings.showwarning = partial(_show_warning, warnings.showwarning)
+        return exit_code(_dispatch, build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

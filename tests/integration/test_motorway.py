@@ -106,7 +106,11 @@ def test_corridor_runs_a_sumocfg_it_did_not_write_end_to_end(motorway_cfg, tmp_p
     out = tmp_path / "run"
     assert main(["corridor", str(motorway_cfg), *CORRIDOR, "--duration", "200", "--out", str(out), "--json",
                  "--fcd"]) == 0  # fmt: skip
-    result = json.loads(capsys.readouterr().out)
+    said = capsys.readouterr()
+    result = json.loads(said.out)
+    warned = [line for line in said.err.splitlines() if "speed limits bind" in line]  # the slow ramps
+    assert warned and all(line.startswith("sumo-hov: warning: site ") for line in warned), said.err
+    assert "SiteWarning" not in said.err and "warnings.warn" not in said.err  # one line each, no source
     assert json.loads((out / "result.json").read_text()) == result and (out / "events.csv").is_file()
     assert result["collisions"] == 0 and result["av_lane"]["negative_gaps"] == 0
     balance = result["balance"]
