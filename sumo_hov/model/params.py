@@ -1,4 +1,4 @@
-"""The model's parameters (Table 1 of the paper, T_v, v_max) and the communication settings, as
+"""The model's parameters (Table 1 of the paper, T_v, v_max), the communication and on-board sensing settings, as
 validated frozen dataclasses whose fields carry unit, range and meaning."""
 
 from __future__ import annotations
@@ -174,3 +174,27 @@ class Comms(Validated):
     @property
     def ideal(self) -> bool:
         return self.delay == 0.0 and self.loss == 0.0 and self.noise_x == 0.0 and self.noise_v == 0.0
+
+
+@dataclass(frozen=True)
+class Sensing(Validated):
+    """What each AV's own sensors read of its leader for Eq. (1) (docs/MODEL.md, *On-board
+    sensing*): exact by default, as in the paper. Its own speed and acceleration stay exact."""
+
+    SECTION = "sensing"
+    sensor_delay: float = param(
+        0.0, "age of the gap and relative speed Eq. (1) reads of the leader (a lagged sensor reports what it "
+        "measured, not extrapolated): a whole multiple of run.step_length", "s", lo=0.0, hi=10.0, neutral=True,
+    )  # fmt: skip
+    noise_gap: float = param(
+        0.0, "standard deviation of the Gaussian error of the measured gap to the leader", "m", lo=0.0, hi=100.0,
+        neutral=True,
+    )  # fmt: skip
+    noise_dv: float = param(
+        0.0, "standard deviation of the Gaussian error of the measured relative speed to the leader", "m/s", lo=0.0,
+        hi=20.0, neutral=True,
+    )  # fmt: skip
+
+    @property
+    def exact(self) -> bool:
+        return self.sensor_delay == 0.0 and self.noise_gap == 0.0 and self.noise_dv == 0.0

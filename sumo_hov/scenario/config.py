@@ -1,8 +1,10 @@
 """Scenario parameters as validated frozen dataclasses, loaded from TOML.
 
-A scenario has four tables: ``[model]`` (Table 1 of the paper plus ``t_v`` and
+A scenario has six tables: ``[model]`` (Table 1 of the paper plus ``t_v`` and
 ``v_max``), ``[geometry]`` (the generated network), ``[demand]`` (Eqs. 17-18 and the
-ramp queue) and ``[run]`` (duration, seed, step length, backend). Every field carries
+ramp queue), ``[run]`` (duration, seed, step length, backend), ``[comms]`` (what the rules
+see of the other vehicles over V2V) and ``[sensing]`` (what each AV's own sensors read of its
+leader for Eq. 1). Every field carries
 its unit, its allowed range and a one-line description in its metadata; validation,
 the key documentation and ``--set key=value`` are all driven from that metadata.
 Keys may be written in their table or bare at the top level (``t_v = 2.5``) wherever
@@ -18,7 +20,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sumo_hov.model.params import Comms, ConfigError, ModelParams, Validated, describe_range, param, show_value
+from sumo_hov.model.params import (
+    Comms,
+    ConfigError,
+    ModelParams,
+    Sensing,
+    Validated,
+    describe_range,
+    param,
+    show_value,
+)
 
 
 @dataclass(frozen=True)
@@ -106,6 +117,7 @@ SECTIONS: dict[str, type[Validated]] = {
     "demand": Demand,
     "run": RunSettings,
     "comms": Comms,
+    "sensing": Sensing,
 }
 
 
@@ -118,13 +130,19 @@ class Scenario:
     demand: Demand = field(default_factory=Demand)
     run: RunSettings = field(default_factory=RunSettings)
     comms: Comms = field(default_factory=Comms)
+    sensing: Sensing = field(default_factory=Sensing)
 
     def __post_init__(self) -> None:
-        ratio = self.comms.delay / self.run.step_length
-        if abs(ratio - round(ratio)) > 1e-9:
+        for key, delay in (("comms.delay", self.comms.delay), ("sensing.sensor_delay", self.sensing.sensor_delay)):
+            ratio = delay / self.run.step_length
+            if abs(ratio - round(ratio)) > 1e-9:
+                raise ConfigError(
+                    f"{key}: {delay} s must be a whole multiple of run.step_length ({self.run.step_length} s)"
+                )
+        if not self.sensing.exact and not self.comms.ideal and self.comms.scope != "merge":
             raise ConfigError(
-                f"comms.delay: {self.comms.delay} s must be a whole multiple of run.step_length "
-                f"({self.run.step_length} s)"
+                f"sensing: Eq. (1) reads its leader over the channel with comms.scope {self.comms.scope!r}, "
+                "not on board; on-board sensing needs comms.scope 'merge' (or an ideal channel)"
             )
         m, g = self.model, self.geometry
         # the release rule (Eqs. 8-11) must see b where T_b exceeds T_m + D/v + h + T_v
