@@ -36,14 +36,16 @@ COMMS_STREAM = 0x636F6D6D  # "comm": the random stream of the channel, apart fro
 _BLOCK = 256  # messages drawn at once per vehicle
 
 
-class _Draws:
-    """One vehicle's random numbers, in time order."""
+class Draws:
+    """One vehicle's random numbers, in time order: per call one uniform and two standard
+    normals, from the stream (run seed, ``stream``, the ID's 64-bit hash, ``stint``) of its
+    own (also the on-board sensors', :mod:`sumo_hov.control.sensing`, with a stream of theirs)."""
 
     __slots__ = ("_rng", "_u", "_n", "_k")
 
-    def __init__(self, seed: int, vid: str, stint: int):
+    def __init__(self, seed: int, vid: str, stint: int, stream: int = COMMS_STREAM):
         key = int.from_bytes(hashlib.blake2b(vid.encode(), digest_size=8).digest(), "little")
-        self._rng = np.random.default_rng([seed, COMMS_STREAM, key, stint])
+        self._rng = np.random.default_rng([seed, stream, key, stint])
         self._k = _BLOCK
 
     def next(self) -> tuple[float, float, float]:
@@ -66,7 +68,7 @@ class Channel:
         self._extrapolate = comms.stale == "extrapolate"
         self._seed = seed
         self._step = step_length
-        self._draws: dict[str, _Draws] = {}
+        self._draws: dict[str, Draws] = {}
         self._queue: dict[str, deque] = {}  # sent, not yet arrived (None: lost)
         self._last: dict[str, tuple[float, float, float, float]] = {}  # newest arrived: (t, s, v, a)
         self._sent_at: dict[str, int] = {}  # vehicle -> step of its last message (kept: small)
@@ -82,7 +84,7 @@ class Channel:
             return  # sent this step already
         if last != n - 1 or vid not in self._draws:  # first message, or back after a break: afresh
             stint = self._stints[vid] = self._stints.get(vid, -1) + 1
-            self._draws[vid] = _Draws(self._seed, vid, stint)
+            self._draws[vid] = Draws(self._seed, vid, stint)
             self._queue[vid] = deque()
             self._last.pop(vid, None)
         self._sent_at[vid] = n

@@ -42,9 +42,10 @@ from sumo_hov.control.ports import SessionPort
 from sumo_hov.control.ramp_demand import RampDemand
 from sumo_hov.control.records import Phase, Role, StepTiming, VehicleState
 from sumo_hov.control.results import ResultMethods
+from sumo_hov.control.sensing import Sensor
 from sumo_hov.control.site_logic import SiteLogic
 from sumo_hov.control.trace import Trace, window_of
-from sumo_hov.model.params import Comms, ModelParams
+from sumo_hov.model.params import Comms, ModelParams, Sensing
 
 __all__ = ["ControlError", "HovController", "SiteLogic"]
 
@@ -75,6 +76,7 @@ class HovController(ResultMethods):
         comms_seed: int = 0,
         failed_merges: str = "remove",
         integration: str = "second_order",
+        sensing: Sensing | None = None,
     ):
         av_lanes = shared_av_lane(sites, refill)
         self.session, self.p, self.dt, self.refill = session, params, step_length, refill
@@ -87,7 +89,10 @@ class HovController(ResultMethods):
         self.channel = Channel(comms, step_length, comms_seed) if comms is not None and not comms.ideal else None
         """What the rules see of the other vehicles (None: exactly what SUMO reports, the paper's
         ideal communication); docs/MODEL.md, *Imperfect communication*."""
-        self._skip_settled = skip_settled and self.channel is None  # a received state is never settled
+        self.sensor = Sensor.of(sensing, comms, step_length, comms_seed)
+        """What each AV's own sensors read of its leader for Eq. (1), from ``comms_seed``'s streams
+        (None: exactly what SUMO reports); docs/MODEL.md, *On-board sensing*."""
+        self._skip_settled = skip_settled and self.channel is None and self.sensor is None  # readings change
         late = self.channel is not None and self.channel.lag > 0 and comms.scope != "acc" and comms.commands == "late"
         self._commands = CommandLine(self.channel.lag) if late else None  # m's commands to b over V2V
         getters = session.getters()  # the adapter's cheapest per-step calls
@@ -154,6 +159,8 @@ class HovController(ResultMethods):
         seen_acc = seen_merge = None  # the paper's ideal communication: the rules see what SUMO reports
         if self.channel is not None:
             seen_acc, seen_merge = self._perceive(t, view)
+        if self.sensor is not None:  # Eq. (1)'s on-board reading, lagged or noisy
+            seen_acc = self.sensor.perceive(t, view, self.lineup.state)
         if tick:
             self._decide(t, view if seen_merge is None else seen_merge)
         self._command(view, seen_acc)

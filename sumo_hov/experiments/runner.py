@@ -232,7 +232,8 @@ def controller(scenario: Scenario, session: Session, site: MergeSite, skip_settl
         arrivals = {site.name: ramp_arrivals(run.duration, demand.ramp_veh_per_h, streams(run.seed)["ramp"])}
     return HovController(session, [site], scenario.model, run.step_length, run.decision_interval,
                          ramp_arrivals=arrivals, skip_settled=skip_settled, refill=demand.refill,
-                         comms=scenario.comms, comms_seed=run.seed, integration=run.integration)  # fmt: skip
+                         comms=scenario.comms, comms_seed=run.seed, integration=run.integration,
+                         sensing=scenario.sensing)  # fmt: skip
 
 
 def advance(session: Session, steps: int, phases: Sequence[Callable[[], object]]) -> None:
