@@ -1,0 +1,40 @@
+"""On-board sensing in a run: the [sensing] keys at 0 are the run without them exactly; a
+lagged sensor changes what the ACC law does (not the demand) and repeats with the seed."""
+
+import json
+
+import pytest
+
+from sumo_hov.experiments.runner import run_scenario
+from sumo_hov.scenario.config import Scenario
+
+pytestmark = pytest.mark.sumo
+
+SAME = ("wall_time_s", "cpu_time_s")
+
+
+def _run(tmp_path, name, **values):
+    scenario = Scenario().with_values({"run.duration": 300.0, "run.seed": 4, **values})
+    result = run_scenario(scenario, tmp_path / name)
+    return {k: v for k, v in result.items() if k not in SAME}, tmp_path / name
+
+
+def test_sensing_keys_at_zero_give_exactly_the_run_without_them(tmp_path):
+    default, a = _run(tmp_path, "default")
+    exact, b = _run(tmp_path, "exact", **{"sensing.sensor_delay": 0.0, "sensing.noise_gap": 0.0, "noise_dv": 0.0})
+    assert default.pop("params") == exact.pop("params")
+    assert exact == default
+    assert (a / "events.csv").read_text() == (b / "events.csv").read_text()
+
+
+def test_a_lagged_noisy_sensor_changes_the_acc_law_not_the_demand_and_repeats_with_the_seed(tmp_path):
+    default, ideal = _run(tmp_path, "ideal")
+    lagged = {"sensing.sensor_delay": 0.6, "sensing.noise_gap": 0.2, "sensing.noise_dv": 0.05}
+    first, a = _run(tmp_path, "first", **lagged)
+    again, _ = _run(tmp_path, "again", **lagged)
+    assert first == again  # the errors come from the run's seed
+    assert (a / "hov.rou.xml").read_text() == (ideal / "hov.rou.xml").read_text()  # the same demand
+    assert first["d_tot"] > default["d_tot"] and first["a_tot"] > default["a_tot"]  # the ACC law reacts later
+    assert first["min_gap_m"] != default["min_gap_m"] and first["merges"] > 0
+    params = json.loads((a / "result.json").read_text())["params"]
+    assert params["sensing"] == {"sensor_delay": 0.6, "noise_gap": 0.2, "noise_dv": 0.05}
