@@ -128,9 +128,8 @@ class AccLoop:
 
     def run(self, view, lineup: LineUp, overrides: dict[int, float], braking: set[int], seen=None) -> None:
         """Update every AV of :meth:`todo`; ``overrides`` and ``braking`` by line-up index.
-        ``seen``: the leaders' states as received (imperfect communication) or as each AV's own
-        sensor reads them (:class:`sumo_hov.control.sensing.SensedLeaders`); each AV's own state
-        is exact; None: the leaders' exact too."""
+        ``seen``: the leaders' states as received (imperfect communication) or as each AV's sensor
+        reads them (``sensing.SensedLeaders``), each AV's own state exact; None: all exact."""
         ids, state, active, n, min_gap = view.ids, lineup.state, lineup.active, len(view.ids), self.stats.min_gap
         todo, xs, vs = self._read(view, lineup, overrides, braking, n)
         d_min, a_max, v_max, length, d_prime, v_lo, v_hi, dt, decay, gain, eq1, settle, creep = self._constants
