@@ -27,6 +27,15 @@ def default_run(tmp_path_factory) -> tuple[dict, Path]:
     return run_scenario(scenario, out), out
 
 
+@pytest.fixture(scope="session")
+def plain_300(tmp_path_factory) -> tuple[dict, Path]:
+    """The default scenario for 300 s at seed 4 without a channel or a sensor, the run the comms
+    and sensing tests compare theirs with: result (timings dropped) and folder."""
+    out = tmp_path_factory.mktemp("plain_300") / "run"
+    result = run_scenario(Scenario().with_values({"run.duration": 300.0, "run.seed": 4}), out)
+    return {k: v for k, v in result.items() if k not in ("wall_time_s", "cpu_time_s")}, out
+
+
 def pytest_configure(config):
     """The suite's networks are cached in a folder of its own, not the user's cache: set once by
     the first process (xdist's workers and every subprocess inherit it), removed by it at the end."""

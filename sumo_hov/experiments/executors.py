@@ -7,6 +7,7 @@ import contextlib
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -186,10 +187,27 @@ def dask_executor(address: str | None) -> Executor:
     return execute
 
 
+def _refused(address: str) -> bool:
+    """Whether a TCP address refuses a connection at once (nothing listens on that port), so
+    that a wrong port fails now instead of after Dask's retries; any other outcome is Dask's."""
+    if "://" in address and not address.startswith("tcp://"):
+        return False
+    host, _, port = address.removeprefix("tcp://").rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S):
+            return False
+    except ConnectionRefusedError:
+        return True
+    except (OSError, ValueError):
+        return False
+
+
 def _connect(address: str) -> Any:
     """A Dask client of the scheduler at ``address``, or a ClusterError."""
     from dask.distributed import Client
 
+    if _refused(address):
+        raise ClusterError(f"cannot reach the Dask scheduler at {address[:80]}: connection refused; nothing was run")
     try:
         return Client(address, timeout=f"{CONNECT_TIMEOUT_S:g}s")
     except (OSError, TimeoutError) as err:

@@ -126,11 +126,14 @@ def test_reproduce_works_from_a_wheel_installed_outside_the_checkout(tmp_path):
     import site
     import sysconfig
     import venv
+    from importlib import metadata
 
     root = Path(__file__).resolve().parents[2]
     wheels = tmp_path / "wheels"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(root)],
-                   check=True, capture_output=True)  # fmt: skip
+    build = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(root)]
+    if int(metadata.version("setuptools").split(".")[0]) >= 77:  # the test extra's: no isolated build env needed
+        build.insert(4, "--no-build-isolation")
+    subprocess.run(build, check=True, capture_output=True)
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)  # the running pip installs into it (--python)
     python = env_dir / "bin" / "python"

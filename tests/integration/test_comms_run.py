@@ -19,22 +19,16 @@ def _run(tmp_path, name, **values):
     return {k: v for k, v in result.items() if k not in SAME}, tmp_path / name
 
 
-@pytest.fixture(scope="module")
-def no_channel_run(tmp_path_factory):
-    """The run without a channel, shared by the tests that compare against it."""
-    return _run(tmp_path_factory.mktemp("comms_default"), "default")
-
-
-def test_ideal_comms_keys_give_exactly_the_default_run(tmp_path, no_channel_run):
-    default, a = dict(no_channel_run[0]), no_channel_run[1]  # a copy: the fixture is shared
+def test_ideal_comms_keys_give_exactly_the_default_run(tmp_path, plain_300):
+    default, a = dict(plain_300[0]), plain_300[1]  # a copy: the fixture is shared
     ideal, b = _run(tmp_path, "ideal", **{"comms.delay": 0.0, "comms.loss": 0.0, "comms.stale": "hold"})
     default.pop("params"), ideal.pop("params")
     assert ideal == default and "comms_messages" not in ideal
     assert (a / "events.csv").read_text() == (b / "events.csv").read_text()
 
 
-def test_imperfect_comms_change_what_the_rules_see_not_the_demand_and_repeat_with_the_seed(tmp_path, no_channel_run):
-    _, ideal = no_channel_run
+def test_imperfect_comms_change_what_the_rules_see_not_the_demand_and_repeat_with_the_seed(tmp_path, plain_300):
+    _, ideal = plain_300
     noisy = {"comms.delay": 0.5, "comms.loss": 0.3, "comms.noise_x": 0.5, "comms.noise_v": 0.2}
     first, a = _run(tmp_path, "first", **noisy)
     again, _ = _run(tmp_path, "again", **noisy)
@@ -47,13 +41,13 @@ def test_imperfect_comms_change_what_the_rules_see_not_the_demand_and_repeat_wit
                                "scope": "merge", "commands": "late"}  # fmt: skip
 
 
-def test_a_scope_limits_the_channel_to_the_acc_law_or_the_merge_rules(tmp_path, no_channel_run):
+def test_a_scope_limits_the_channel_to_the_acc_law_or_the_merge_rules(tmp_path, plain_300):
     """The ablation knob: each scope differs from both the ideal run and the full channel."""
     noisy = {"comms.delay": 0.5}
     seen = {}
     for scope in ("all", "acc", "merge"):
         result, folder = _run(tmp_path, scope, **noisy, **{"comms.scope": scope})
         seen[scope] = ((folder / "events.csv").read_text(), result["d_tot"], result["min_gap_m"])
-    result, ideal = no_channel_run
+    result, ideal = plain_300
     seen["ideal"] = ((ideal / "events.csv").read_text(), result["d_tot"], result["min_gap_m"])
     assert len(set(seen.values())) == 4, {k: v[1:] for k, v in seen.items()}

@@ -150,7 +150,20 @@ def test_an_unreachable_scheduler_fails_before_any_run_with_exit_1_and_one_line(
     assert proc.returncode == 1, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.startswith("sumo-hov:")]
     assert len(lines) == 1 and "cannot reach the Dask scheduler" in lines[0] and "Traceback" not in proc.stderr
+    assert "connection refused" in lines[0]  # at once, not after Dask's retries
     assert not out.exists()  # nothing written
+
+
+def test_only_a_port_that_refuses_at_once_is_failed_before_dask_tries():
+    from sumo_hov.experiments.executors import _refused
+
+    with socket.socket() as listening:
+        listening.bind(("127.0.0.1", 0))
+        listening.listen()
+        port = listening.getsockname()[1]
+        assert not _refused(f"tcp://127.0.0.1:{port}") and not _refused(f"127.0.0.1:{port}")
+    assert _refused(f"tcp://127.0.0.1:{port}")  # closed now: nothing listens
+    assert not _refused(f"tls://127.0.0.1:{port}")  # other schemes are Dask's to try
 
 
 def _limited(limit_bytes: int):

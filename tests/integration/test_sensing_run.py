@@ -19,16 +19,16 @@ def _run(tmp_path, name, **values):
     return {k: v for k, v in result.items() if k not in SAME}, tmp_path / name
 
 
-def test_sensing_keys_at_zero_give_exactly_the_run_without_them(tmp_path):
-    default, a = _run(tmp_path, "default")
+def test_sensing_keys_at_zero_give_exactly_the_run_without_them(tmp_path, plain_300):
+    default, a = dict(plain_300[0]), plain_300[1]  # a copy: the fixture is shared
     exact, b = _run(tmp_path, "exact", **{"sensing.sensor_delay": 0.0, "sensing.noise_gap": 0.0, "noise_dv": 0.0})
     assert default.pop("params") == exact.pop("params")
     assert exact == default
     assert (a / "events.csv").read_text() == (b / "events.csv").read_text()
 
 
-def test_a_lagged_noisy_sensor_changes_the_acc_law_not_the_demand_and_repeats_with_the_seed(tmp_path):
-    default, ideal = _run(tmp_path, "ideal")
+def test_a_lagged_noisy_sensor_changes_the_acc_law_not_the_demand_and_repeats_with_the_seed(tmp_path, plain_300):
+    default, ideal = plain_300
     lagged = {"sensing.sensor_delay": 0.6, "sensing.noise_gap": 0.2, "sensing.noise_dv": 0.05}
     first, a = _run(tmp_path, "first", **lagged)
     again, _ = _run(tmp_path, "again", **lagged)
