@@ -6,7 +6,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from helpers import SHORT
+from helpers import SHORT, run_300
 
 from sumo_hov.experiments.runner import run_scenario
 from sumo_hov.scenario.config import Scenario
@@ -31,9 +31,7 @@ def default_run(tmp_path_factory) -> tuple[dict, Path]:
 def plain_300(tmp_path_factory) -> tuple[dict, Path]:
     """The default scenario for 300 s at seed 4 without a channel or a sensor, the run the comms
     and sensing tests compare theirs with: result (timings dropped) and folder."""
-    out = tmp_path_factory.mktemp("plain_300") / "run"
-    result = run_scenario(Scenario().with_values({"run.duration": 300.0, "run.seed": 4}), out)
-    return {k: v for k, v in result.items() if k not in ("wall_time_s", "cpu_time_s")}, out
+    return run_300(tmp_path_factory.mktemp("plain_300") / "run")
 
 
 def pytest_configure(config):

@@ -4,8 +4,11 @@ import json
 import math
 import sys
 import tempfile
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from sumo_hov.analysis.registry import keys
 from sumo_hov.model.approach import approach_demand
@@ -13,6 +16,42 @@ from sumo_hov.model.params import ModelParams
 from sumo_hov.model.release import expected_entry_speed
 
 SHORT = 600.0  # [s] long enough for ~30 merges of the default scenario
+
+TIMINGS = ("wall_time_s", "cpu_time_s")
+"""A run's result keys that differ between identical runs."""
+
+
+def run_300(folder: Path, **values) -> tuple[dict, Path]:
+    """The default scenario for 300 s at seed 4 with ``values`` into ``folder``: its result
+    without :data:`TIMINGS`, and the folder."""
+    from sumo_hov.experiments.runner import run_scenario
+    from sumo_hov.scenario.config import Scenario
+
+    result = run_scenario(Scenario().with_values({"run.duration": 300.0, "run.seed": 4, **values}), folder)
+    return {k: v for k, v in result.items() if k not in TIMINGS}, folder
+
+
+def follower_amplitude(omega: float, delay: float, measure: Callable, read: Callable, p: ModelParams,
+                       dt: float = 2e-3) -> float:  # fmt: skip
+    """Amplitude of a follower's position deviation over its leader's, the leader oscillating at
+    ``omega`` (deviation sin(omega t)), the follower running Eq. (1) and Eq. (2) for 12 periods.
+    Each step ``measure(t, x, v)`` is what is measured or sent now, and ``read(old, x, v)`` makes
+    the (gap, relative speed) Eq. (1) uses from the one ``delay`` old and the follower's own state."""
+    lag, n = round(delay / dt), int(12 * 2 * np.pi / omega / dt)
+    buffer = deque([(0.0, 0.0)] * (lag + 1), maxlen=lag + 1)
+    x = v = a = 0.0
+    follower = np.empty(n)
+    for i in range(n):
+        buffer.append(measure(i * dt, x, v))
+        gap, dv = read(buffer[0], x, v)
+        demand = p.alpha / p.h * (gap - p.h * v) + p.k * dv - p.xi * a
+        a += dt * (demand - a) / p.tau
+        v += dt * a
+        x += dt * v
+        follower[i] = x
+    tail = follower[n // 2 :]
+    return float((tail.max() - tail.min()) / 2)
+
 
 REQUIRED_KEYS = (*keys("required"), "seed", "params")
 """Keys every `sumo-hov run --json` result must have (the core issue's list)."""

@@ -4,19 +4,13 @@ lagged sensor changes what the ACC law does (not the demand) and repeats with th
 import json
 
 import pytest
-
-from sumo_hov.experiments.runner import run_scenario
-from sumo_hov.scenario.config import Scenario
+from helpers import run_300
 
 pytestmark = pytest.mark.sumo
 
-SAME = ("wall_time_s", "cpu_time_s")
-
 
 def _run(tmp_path, name, **values):
-    scenario = Scenario().with_values({"run.duration": 300.0, "run.seed": 4, **values})
-    result = run_scenario(scenario, tmp_path / name)
-    return {k: v for k, v in result.items() if k not in SAME}, tmp_path / name
+    return run_300(tmp_path / name, **values)
 
 
 def test_sensing_keys_at_zero_give_exactly_the_run_without_them(tmp_path, plain_300):

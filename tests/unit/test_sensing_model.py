@@ -6,11 +6,11 @@ validation; the string-stability gain of a lagged sensor (sumo_hov.model.stabili
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from helpers import follower_amplitude
 
 from sumo_hov.control.sensing import SensedLeaders, Sensor
 from sumo_hov.model.params import Comms, ConfigError, ModelParams, Sensing
@@ -140,25 +140,11 @@ def test_the_sensing_keys_are_bare_unique_and_neutral_at_their_defaults():
 
 
 # --- the linear theory ------------------------------------------------------------------
-def _simulated_ratio(omega: float, delay: float, dt: float = 2e-3) -> float:
-    """Amplitude of a follower's position deviation over its leader's, the leader oscillating
-    at ``omega``, the follower running Eq. (1) on the gap and relative speed measured ``delay``
-    ago, its own speed and acceleration now, and Eq. (2)."""
-    lag, n = round(delay / dt), int(12 * 2 * np.pi / omega / dt)
-    measured = deque([(0.0, 0.0)] * (lag + 1), maxlen=lag + 1)
-    x = v = a = 0.0
-    follower = np.empty(n)
-    for i in range(n):
-        t = i * dt
-        measured.append((np.sin(omega * t) - x, omega * np.cos(omega * t) - v))
-        gap, dv = measured[0]
-        demand = P.alpha / P.h * (gap - P.h * v) + P.k * dv - P.xi * a
-        a += dt * (demand - a) / P.tau
-        v += dt * a
-        x += dt * v
-        follower[i] = x
-    tail = follower[n // 2 :]
-    return float((tail.max() - tail.min()) / 2)
+def _simulated_ratio(omega: float, delay: float) -> float:
+    """The follower running Eq. (1) on the gap and relative speed measured ``delay`` ago, its own
+    speed and acceleration now."""
+    return follower_amplitude(omega, delay, lambda t, x, v: (np.sin(omega * t) - x, omega * np.cos(omega * t) - v),
+                              lambda measured, x, v: measured, P)  # fmt: skip
 
 
 @pytest.mark.parametrize("delay", [0.0, 0.3, 0.6])

@@ -4,10 +4,10 @@ its values against a time-domain simulation of the same law, and its limits."""
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
 
 import numpy as np
 import pytest
+from helpers import follower_amplitude
 
 from sumo_hov.model.params import ModelParams
 from sumo_hov.model.stability import gain, max_gain
@@ -15,28 +15,11 @@ from sumo_hov.model.stability import gain, max_gain
 P = ModelParams()
 
 
-def _simulated_ratio(omega: float, delay: float, stale: str, p: ModelParams = P, dt: float = 2e-3) -> float:
-    """Amplitude of a follower's position deviation over its leader's, the leader oscillating at
-    ``omega``, the follower running Eq. (1) on the leader's state ``delay`` late and Eq. (2)."""
-    lag = round(delay / dt)
-    periods = 12
-    n = int(periods * 2 * np.pi / omega / dt)
-    sent = deque([(0.0, 0.0)] * (lag + 1), maxlen=lag + 1)
-    x = v = a = 0.0
-    follower = np.empty(n)
-    for i in range(n):
-        t = i * dt
-        sent.append((np.sin(omega * t), omega * np.cos(omega * t)))  # the leader's deviation, speed
-        x_l, v_l = sent[0]
-        if stale == "extrapolate":
-            x_l += delay * v_l
-        demand = p.alpha / p.h * (x_l - x - p.h * v) + p.k * (v_l - v) - p.xi * a
-        a += dt * (demand - a) / p.tau
-        v += dt * a
-        x += dt * v
-        follower[i] = x
-    tail = follower[n // 2 :]
-    return float((tail.max() - tail.min()) / 2)
+def _simulated_ratio(omega: float, delay: float, stale: str, p: ModelParams = P) -> float:
+    """The follower running Eq. (1) on the leader's state ``delay`` late (extrapolated or held)."""
+    ahead = delay if stale == "extrapolate" else 0.0
+    return follower_amplitude(omega, delay, lambda t, x, v: (np.sin(omega * t), omega * np.cos(omega * t)),
+                              lambda sent, x, v: (sent[0] + ahead * sent[1] - x, sent[1] - v), p)  # fmt: skip
 
 
 @pytest.mark.parametrize("delay, stale", [(0.0, "extrapolate"), (0.5, "extrapolate"), (1.0, "extrapolate"),
